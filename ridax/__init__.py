@@ -1,0 +1,11 @@
+"""ridax: the Reflexive Instructor with Deliberate Apprentice architecture in JAX."""
+
+__version__ = "0.1.0"
+
+from ridax import arbitration, arena, engine, learners, reflexes, sensors, tasks  # noqa: E402
+from ridax.engine import Params, Result, VehicleConfig, make_run, run  # noqa: E402
+
+__all__ = [
+    "arbitration", "arena", "engine", "learners", "reflexes", "sensors", "tasks",
+    "Params", "Result", "VehicleConfig", "make_run", "run",
+]

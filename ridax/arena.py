@@ -1,0 +1,206 @@
+"""The grid arena (thesis 7.2.1, 7.2.2): layouts as data, poses, moves and collisions.
+
+A layout is an ASCII map, one line per row: ``#`` wall, ``.`` free, ``L`` the light and
+``S`` a start (both on free cells). Lines starting with ``;`` are comments. Every cell
+outside the map is wall, so the map holds only the interior and its coordinates are the
+thesis's (row, column), rows and columns counted from 0.
+
+Poses are ``(row, col, heading)`` with 8 headings 45 degrees apart. Heading 0 points
+along -column (west on the map as printed, row 0 at the top) and each +1 turns 45 degrees
+clockwise. This convention is a reading, not a quote: it is the one under which all five
+Table 7-1 starts ((3,2,7), (2,7,2), (8,6,4), (3,8,3), (0,9,7)) face a free cell.
+
+The five actions L, LF, F, RF, R turn the heading by -2, -1, 0, +1, +2 and then move one
+cell along the new heading (fig. 7-2); the vehicle cannot reverse. A move into a wall is a
+collision: it is blocked, and the vehicle keeps its cell and its heading.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import importlib.resources
+from pathlib import Path
+
+import jax.numpy as jnp
+import numpy as np
+
+N_HEADINGS = 8
+#: (drow, dcol) of one step along each heading.
+DELTAS = np.array(
+    [(0, -1), (-1, -1), (-1, 0), (-1, 1), (0, 1), (1, 1), (1, 0), (1, -1)], dtype=np.int32
+)
+ACTIONS = ("L", "LF", "F", "RF", "R")
+#: Heading change of each action, in 45-degree units.
+TURNS = np.array([-2, -1, 0, 1, 2], dtype=np.int32)
+N_ACTIONS = len(ACTIONS)
+FORWARD = ACTIONS.index("F")
+
+_CELL_CHARS = {"#": True, ".": False, "L": False, "S": False}
+
+
+@dataclasses.dataclass(frozen=True)
+class Arena:
+    """A static arena layout: hashable, so it can be part of a compiled configuration.
+
+    Attributes:
+      rows: the map lines (``#``, ``.``, ``L``, ``S``), all of one length.
+      name: a label for reports.
+    """
+
+    rows: tuple[str, ...]
+    name: str = "custom"
+
+    def __post_init__(self):
+        _validate_rows(self.rows)
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return len(self.rows), len(self.rows[0])
+
+    @functools.cached_property
+    def walls(self) -> np.ndarray:
+        """bool [H, W]: True where a wall is."""
+        return np.array([[_CELL_CHARS[ch] for ch in line] for line in self.rows], dtype=bool)
+
+    @property
+    def light(self) -> tuple[int, int] | None:
+        """(row, col) of the ``L`` cell, or None."""
+        cells = self._cells("L")
+        return cells[0] if cells else None
+
+    @property
+    def starts(self) -> tuple[tuple[int, int], ...]:
+        """(row, col) of every ``S`` cell, in reading order."""
+        return self._cells("S")
+
+    def _cells(self, char: str) -> tuple[tuple[int, int], ...]:
+        return tuple((r, c) for r, line in enumerate(self.rows) for c, ch in enumerate(line) if ch == char)
+
+    def is_free(self, row: int, col: int) -> bool:
+        h, w = self.shape
+        return 0 <= row < h and 0 <= col < w and not self.walls[row, col]
+
+    def validate_pose(self, pose, field: str = "start") -> tuple[int, int, int]:
+        """Check a (row, col, heading) pose in plain Python; raises ValueError naming `field`."""
+        try:
+            row, col, heading = (int(v) for v in pose)
+        except (TypeError, ValueError):
+            raise ValueError(f"{field}: a pose is (row, col, heading) integers, got {pose!r}") from None
+        h, w = self.shape
+        if not (0 <= row < h and 0 <= col < w):
+            raise ValueError(f"{field}: ({row}, {col}) is outside the {h} x {w} arena {self.name!r}")
+        if self.walls[row, col]:
+            raise ValueError(f"{field}: ({row}, {col}) is inside a wall of arena {self.name!r}")
+        if not 0 <= heading < N_HEADINGS:
+            raise ValueError(f"{field}: heading {heading} is not in 0..{N_HEADINGS - 1}")
+        return row, col, heading
+
+    def to_ascii(self) -> str:
+        return "\n".join(self.rows) + "\n"
+
+    @functools.cached_property
+    def tables(self) -> "ArenaTables":
+        return ArenaTables.build(self)
+
+
+def _validate_rows(rows) -> None:
+    if not isinstance(rows, tuple) or not rows:
+        raise ValueError("arena map: no rows (the map is empty)")
+    width = len(rows[0])
+    if width == 0:
+        raise ValueError("arena map: row 0 is empty")
+    for r, line in enumerate(rows):
+        if len(line) != width:
+            raise ValueError(f"arena map: ragged rows: row {r} has {len(line)} cells, row 0 has {width}")
+        for c, ch in enumerate(line):
+            if ch not in _CELL_CHARS:
+                raise ValueError(
+                    f"arena map: unknown character {ch!r} at row {r}, column {c} (allowed: # . L S)"
+                )
+    if all(ch == "#" for line in rows for ch in line):
+        raise ValueError("arena map: no free cell")
+    if sum(line.count("L") for line in rows) > 1:
+        raise ValueError("arena map: more than one light 'L'")
+
+
+def from_ascii(text: str, name: str = "custom") -> Arena:
+    """Parse an ASCII map (see the module docstring) into an :class:`Arena`."""
+    if not isinstance(text, str):
+        raise ValueError(f"arena map: expected text, got {type(text).__name__}")
+    lines = [line.rstrip("\r\n").rstrip() for line in text.splitlines()]
+    lines = [line for line in lines if line and not line.lstrip().startswith(";")]
+    return Arena(rows=tuple(lines), name=name)
+
+
+def load(path_or_name: str | Path) -> Arena:
+    """Load a map file, or a built-in arena by name (``thesis``) from ``envs/arenas``."""
+    path = Path(path_or_name)
+    if path.suffix == "" and not path.exists():
+        builtin = importlib.resources.files("ridax.envs") / "arenas" / f"{path_or_name}.txt"
+        if builtin.is_file():
+            return from_ascii(builtin.read_text(), name=str(path_or_name))
+        raise ValueError(f"arena: no map file {str(path)!r} and no built-in arena of that name")
+    if not path.is_file():
+        raise ValueError(f"arena: no map file {str(path)!r}")
+    return from_ascii(path.read_text(), name=path.stem)
+
+
+def thesis() -> Arena:
+    """The default thesis arena: 10 x 10 interior, central wall with a gap, light at (2, 2)."""
+    return load("thesis")
+
+
+@dataclasses.dataclass(frozen=True)
+class ArenaTables:
+    """Everything about a static arena that a step needs, precomputed per (row, col, heading).
+
+    Attributes:
+      blocked: bool [H, W, 8], a move from (row, col) along the heading enters a wall.
+      wall_distance: int32 [H, W, 8], moves along the heading until a wall is entered (>= 1).
+    """
+
+    blocked: np.ndarray
+    wall_distance: np.ndarray
+
+    @staticmethod
+    def build(arena: Arena) -> "ArenaTables":
+        h, w = arena.shape
+        walls = arena.walls
+        blocked = np.zeros((h, w, N_HEADINGS), dtype=bool)
+        distance = np.zeros((h, w, N_HEADINGS), dtype=np.int32)
+        for r in range(h):
+            for c in range(w):
+                for k, (dr, dc) in enumerate(DELTAS):
+                    steps, rr, cc = 0, r, c
+                    while True:
+                        steps += 1
+                        rr, cc = rr + dr, cc + dc
+                        if not (0 <= rr < h and 0 <= cc < w) or walls[rr, cc]:
+                            break
+                    distance[r, c, k] = steps
+                    blocked[r, c, k] = steps == 1
+        return ArenaTables(blocked=blocked, wall_distance=distance)
+
+
+def turn(heading, action):
+    """Heading after an action's turn. int arrays of any matching shape."""
+    return (heading + jnp.asarray(TURNS)[action]) % N_HEADINGS
+
+
+def move(blocked, row, col, heading, action):
+    """Apply one action (thesis fig. 7-2) to a pose.
+
+    Args:
+      blocked: bool [H, W, 8] from :class:`ArenaTables`.
+      row, col, heading, action: int32 scalars (or matching arrays).
+    Returns:
+      (row, col, heading, collided): a blocked move leaves the pose unchanged.
+    """
+    new_heading = turn(heading, action)
+    collided = blocked[row, col, new_heading]
+    deltas = jnp.asarray(DELTAS)
+    row_next = jnp.where(collided, row, row + deltas[new_heading, 0])
+    col_next = jnp.where(collided, col, col + deltas[new_heading, 1])
+    heading_next = jnp.where(collided, heading, new_heading)
+    return row_next, col_next, heading_next, collided

@@ -1,0 +1,401 @@
+"""The engine: one RIDA vehicle step as a pure function, scanned over time, vmapped over seeds.
+
+    config = ridax.tasks.task1()
+    result = ridax.run(config, seeds=1024, steps=100)
+
+Like PureJaxRL's ``make_train``, :func:`make_run` turns a static configuration into one pure
+jitted function ``run_fn(seeds, params) -> Result``; :func:`run` validates its arguments in
+plain Python, shards the seeds over the local devices and calls it.
+
+One step, for each vehicle (DESIGN.md, "One step, as data"):
+
+    senses  = sonar(pose)                                   (the DA's inputs)
+    phi_DA  = DA.step(x, R_{t-1})                           (learns from step t-1, then acts)
+    senses += whiskers(pose, phi_DA)                        (the whiskers test the DA's move)
+    RI_k    -> Proposal(active, action, R_k)                for each RI
+    action, R, winner = arbitrate(...)                      (precedence masking)
+    pose', blocked = move(pose, action)
+    collided = blocked, or the DA's attempted move touched a wall
+    R = R_winner, or collision_reinforcement if the DA acted and collided (the DA-only vehicle)
+
+Every seed's random numbers derive from its own integer seed (``ridax.rng``), so a seed's
+results do not depend on the seeds run beside it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from flax import struct
+
+from ridax import _validate, arena as arena_lib, rng, sensors
+from ridax.arbitration import arbitrate
+from ridax.learners.base import Forward
+from ridax.learners.rrnn import RRNN
+
+RECORDS = ("full", "bins")
+DA_INPUTS = {"sonar": sensors.SONAR_INPUTS}
+MAX_SEED = 2**32 - 1
+
+
+@dataclasses.dataclass(frozen=True)
+class VehicleConfig:
+    """A vehicle in an arena: static, hashable, validated on construction.
+
+    Attributes:
+      name: a label for reports.
+      arena: the layout (:class:`ridax.arena.Arena`).
+      learner: the DA spec (``RRNN()``, ``Forward()``).
+      reflexes: the RIs, any order; their ``rank`` fields give the precedence.
+      da_inputs: which senses feed the DA, concatenated in this order.
+      start: the start pose (row, col, heading), or None for a random free pose per seed.
+      collision_reinforcement: what the DA receives when its own move collides and no RI
+        took control (the DA-only vehicle learns from collision punishment, 7.4.3).
+      sonar_near, sonar_middle: the quantiser's bounds in steps (7.2.3: near <= 1 < middle
+        <= 5 < far).
+      rng: "hash" or "threefry" (``ridax.rng``).
+      bin_steps: the width of the metric bins (the thesis plots per 10 steps).
+    """
+
+    name: str
+    arena: arena_lib.Arena
+    learner: Any = dataclasses.field(default_factory=RRNN)
+    reflexes: tuple = ()
+    da_inputs: tuple[str, ...] = ("sonar",)
+    start: tuple[int, int, int] | None = (2, 2, 0)
+    collision_reinforcement: float = -1.0
+    sonar_near: int = 1
+    sonar_middle: int = 5
+    rng: str = "hash"
+    bin_steps: int = 10
+
+    def __post_init__(self):
+        if not isinstance(self.arena, arena_lib.Arena):
+            raise ValueError(f"arena: expected a ridax.arena.Arena, got {type(self.arena).__name__}")
+        if not isinstance(self.reflexes, tuple):
+            raise ValueError("reflexes: expected a tuple of reflexes")
+        ranks = [r.rank for r in self.reflexes]
+        for rank in ranks:
+            _validate.integer("reflexes.rank", rank, lo=1)
+        duplicates = sorted({r for r in ranks if ranks.count(r) > 1})
+        if duplicates:
+            names = [r.name for r in self.reflexes if r.rank in duplicates]
+            raise ValueError(f"reflexes.rank: components {names} share rank {duplicates[0]}; ranks must be unique")
+        if not self.da_inputs or any(name not in DA_INPUTS for name in self.da_inputs):
+            raise ValueError(f"da_inputs: {self.da_inputs!r}; each must be one of {sorted(DA_INPUTS)}")
+        if self.start is not None:
+            object.__setattr__(self, "start", self.arena.validate_pose(self.start, "start"))
+        _validate.number("collision_reinforcement", self.collision_reinforcement, -1e6, 1e6)
+        _validate.integer("sonar_near", self.sonar_near, lo=0)
+        _validate.integer("sonar_middle", self.sonar_middle, lo=self.sonar_near)
+        _validate.choice("rng", self.rng, rng.GENERATORS)
+        _validate.integer("bin_steps", self.bin_steps, lo=1)
+
+    def replace(self, **changes) -> "VehicleConfig":
+        return dataclasses.replace(self, **changes)
+
+    @property
+    def ranked_reflexes(self) -> tuple:
+        """The RIs ordered by rank, lowest first (RI_1 .. RI_p)."""
+        return tuple(sorted(self.reflexes, key=lambda r: r.rank))
+
+    @property
+    def components(self) -> tuple[str, ...]:
+        """Names of the components by winner index: 0 the DA, k RI_k."""
+        return ("DA",) + tuple(r.name for r in self.ranked_reflexes)
+
+    @property
+    def n_inputs(self) -> int:
+        return sum(DA_INPUTS[name] for name in self.da_inputs)
+
+    def params(self) -> "Params":
+        """The numeric hyperparameters as a pytree of arrays (vmap it for a grid)."""
+        return Params(
+            learner=self.learner.params(),
+            reflexes=tuple(r.params() for r in self.ranked_reflexes),
+            collision_reinforcement=jnp.float32(self.collision_reinforcement),
+        )
+
+
+@struct.dataclass
+class Params:
+    learner: Any
+    reflexes: tuple
+    collision_reinforcement: jnp.ndarray
+
+
+@struct.dataclass
+class VehicleState:
+    seed: jnp.ndarray  # uint32 []
+    t: jnp.ndarray  # int32 [], steps taken
+    row: jnp.ndarray
+    col: jnp.ndarray
+    heading: jnp.ndarray
+    learner: Any
+    reflexes: tuple
+    reinforcement: jnp.ndarray  # float32 [], R for the last step, not yet learned from
+
+
+@struct.dataclass
+class StepRecord:
+    collided: jnp.ndarray  # bool []
+    winner: jnp.ndarray  # int8 [], 0 the DA, k RI_k
+    reinforcement: jnp.ndarray  # float32 []
+    pose: jnp.ndarray  # int8 [3], (row, col, heading) after the step
+
+
+@struct.dataclass
+class BinRecord:
+    collisions: jnp.ndarray  # int32 []
+    control: jnp.ndarray  # int32 [p + 1], steps each component controlled
+    positive: jnp.ndarray  # int32 [], steps with R > 0
+    negative: jnp.ndarray  # int32 [], steps with R < 0
+
+
+@struct.dataclass
+class Result:
+    """What a run returns; leading axis the seeds.
+
+    seeds: uint32 [S].
+    collisions_per_bin: int32 [S, B], collisions per ``bin_steps`` steps (the last bin may be
+      shorter when steps is not a multiple of bin_steps).
+    control_per_bin: int32 [S, B, p + 1], steps controlled by the DA (0) and each RI.
+    positive_per_bin, negative_per_bin: int32 [S, B], steps with R > 0, R < 0.
+    collisions: bool [S, T], winner: int8 [S, T], reinforcement: float32 [S, T] and
+      poses: int8 [S, T + 1, 3] (start pose first), with record="full"; None with "bins".
+    final: the VehicleState after the last step (learner state included).
+    """
+
+    seeds: jnp.ndarray
+    collisions_per_bin: jnp.ndarray
+    control_per_bin: jnp.ndarray
+    positive_per_bin: jnp.ndarray
+    negative_per_bin: jnp.ndarray
+    final: VehicleState
+    collisions: Any = None
+    winner: Any = None
+    reinforcement: Any = None
+    poses: Any = None
+
+    @property
+    def total_collisions(self):
+        """int32 [S]."""
+        return self.collisions_per_bin.sum(-1)
+
+
+def _free_poses(arena: arena_lib.Arena) -> np.ndarray:
+    cells = np.argwhere(~arena.walls)
+    return np.array([(r, c, h) for r, c in cells for h in range(arena_lib.N_HEADINGS)], np.int32)
+
+
+def make_vehicle(config: VehicleConfig):
+    """(init, step) pure functions for one vehicle of `config`.
+
+    init(seed: uint32 [], params) -> VehicleState
+    step(state, params) -> (VehicleState, StepRecord)
+    """
+    tables = config.arena.tables
+    blocked = jnp.asarray(tables.blocked)
+    sonar_levels = jnp.asarray(sensors.sonar_levels(tables, config.sonar_near, config.sonar_middle))
+    reflexes = config.ranked_reflexes
+    learner = config.learner
+    n_inputs = config.n_inputs
+    generator = config.rng
+    free_poses = jnp.asarray(_free_poses(config.arena))
+
+    def init(seed, params: Params) -> VehicleState:
+        seed = jnp.asarray(seed, jnp.uint32)
+        u_init = rng.uniform(generator, seed, 0, rng.STREAM_INIT, (learner.n_init(n_inputs),))
+        if config.start is None:
+            u = rng.uniform(generator, seed, 0, rng.STREAM_START, (1,))[0]
+            index = jnp.minimum((u * free_poses.shape[0]).astype(jnp.int32), free_poses.shape[0] - 1)
+            row, col, heading = free_poses[index, 0], free_poses[index, 1], free_poses[index, 2]
+        else:
+            row, col, heading = (jnp.int32(v) for v in config.start)
+        return VehicleState(
+            seed=seed, t=jnp.int32(0), row=row, col=col, heading=heading,
+            learner=learner.init(params.learner, n_inputs, u_init),
+            reflexes=tuple(r.init() for r in reflexes), reinforcement=jnp.float32(0.0),
+        )
+
+    def step(state: VehicleState, params: Params):
+        t1 = state.t + 1
+        senses = {"sonar": sensors.sonar(sonar_levels, state.row, state.col, state.heading)}
+        x = jnp.concatenate([senses[name] for name in config.da_inputs])
+        u_learner = rng.uniform(generator, state.seed, t1, rng.STREAM_LEARNER, (learner.n_noise,))
+        da_action, learner_state = learner.step(params.learner, state.learner, x, state.reinforcement, u_learner)
+        senses["whiskers"] = sensors.whiskers(blocked, state.row, state.col, state.heading, da_action)
+
+        proposals, reflex_states = [], []
+        for reflex, reflex_params, reflex_state in zip(reflexes, params.reflexes, state.reflexes):
+            u = rng.uniform(generator, state.seed, t1, rng.STREAM_REFLEX + reflex.rank, (reflex.n_noise,))
+            proposal, new_state = reflex.propose(reflex_params, reflex_state, senses, da_action, u)
+            proposals.append(proposal)
+            reflex_states.append(new_state)
+        if proposals:
+            stacked = jax.tree.map(lambda *xs: jnp.stack([jnp.asarray(v) for v in xs]), *proposals)
+            arb = arbitrate(da_action, stacked.active, stacked.action, stacked.reinforcement)
+            action, winner = arb.action, arb.winner
+            preempted = (winner > 0) & jnp.asarray(stacked.preempts, bool)[jnp.maximum(winner - 1, 0)]
+            ri_reinforcement = arb.reinforcement
+        else:
+            action, winner, preempted, ri_reinforcement = da_action, jnp.int32(0), False, jnp.float32(0.0)
+
+        row, col, heading, blocked_move = arena_lib.move(blocked, state.row, state.col, state.heading, action)
+        collided = blocked_move | (senses["whiskers"].any() & ~preempted)
+        reinforcement = jnp.where(
+            winner > 0, ri_reinforcement, jnp.where(collided, params.collision_reinforcement, 0.0)
+        ).astype(jnp.float32)
+        new_state = VehicleState(
+            seed=state.seed, t=t1, row=row, col=col, heading=heading, learner=learner_state,
+            reflexes=tuple(reflex_states), reinforcement=reinforcement,
+        )
+        record = StepRecord(
+            collided=collided, winner=winner.astype(jnp.int8), reinforcement=reinforcement,
+            pose=jnp.stack([row, col, heading]).astype(jnp.int8),
+        )
+        return new_state, record
+
+    return init, step
+
+
+def _bin_record(records: StepRecord, n_components: int) -> BinRecord:
+    """Reduce per-step records with a leading step axis into one bin."""
+    return BinRecord(
+        collisions=records.collided.sum(0, dtype=jnp.int32),
+        control=(records.winner[:, None] == jnp.arange(n_components, dtype=jnp.int8)).sum(0, dtype=jnp.int32),
+        positive=(records.reinforcement > 0).sum(0, dtype=jnp.int32),
+        negative=(records.reinforcement < 0).sum(0, dtype=jnp.int32),
+    )
+
+
+def make_run_one(config: VehicleConfig, steps: int, record: str = "full"):
+    """A pure function ``run_one(seed, params) -> Result`` for a single vehicle (unbatched)."""
+    init, step = make_vehicle(config)
+    n_components = len(config.reflexes) + 1
+    width = config.bin_steps
+    n_full, remainder = divmod(steps, width)
+    keep_steps = record == "full"
+
+    def run_bin(state, params, length):
+        state, records = jax.lax.scan(lambda s, _: step(s, params), state, None, length=length)
+        return state, (_bin_record(records, n_components), records if keep_steps else None)
+
+    def run_one(seed, params: Params) -> Result:
+        state = init(seed, params)
+        start_pose = jnp.stack([state.row, state.col, state.heading]).astype(jnp.int8)
+        pieces = []
+        if n_full:
+            state, (bins, records) = jax.lax.scan(lambda s, _: run_bin(s, params, width), state, None, length=n_full)
+            if keep_steps:
+                records = jax.tree.map(lambda a: a.reshape(n_full * width, *a.shape[2:]), records)
+            pieces.append((bins, records))
+        if remainder:
+            state, (bins, records) = run_bin(state, params, remainder)
+            pieces.append((jax.tree.map(lambda a: a[None], bins), records))
+        bins = jax.tree.map(lambda *xs: jnp.concatenate(xs), *[p[0] for p in pieces])
+        full = {}
+        if keep_steps:
+            records = jax.tree.map(lambda *xs: jnp.concatenate(xs), *[p[1] for p in pieces])
+            full = dict(
+                collisions=records.collided, winner=records.winner, reinforcement=records.reinforcement,
+                poses=jnp.concatenate([start_pose[None], records.pose]),
+            )
+        return Result(
+            seeds=state.seed, collisions_per_bin=bins.collisions, control_per_bin=bins.control,
+            positive_per_bin=bins.positive, negative_per_bin=bins.negative, final=state, **full,
+        )
+
+    return run_one
+
+
+@functools.lru_cache(maxsize=64)
+def make_run(config: VehicleConfig, steps: int, record: str = "full"):
+    """One jitted pure function ``run_fn(seeds: uint32 [S], params) -> Result``.
+
+    Seeds are vmapped; params are shared by all seeds (vmap ``run_fn`` over a params pytree
+    with a leading axis for a grid). Cached per (config, steps, record): one compile each.
+    """
+    _validate.integer("steps", steps, lo=1)
+    _validate.choice("record", record, RECORDS)
+    return jax.jit(jax.vmap(make_run_one(config, steps, record), in_axes=(0, None)))
+
+
+def seeds_array(seeds) -> np.ndarray:
+    """Validate `seeds` (a count, or integer seeds) into uint32 [S]; ValueError names the problem."""
+    if isinstance(seeds, (int, np.integer)) and not isinstance(seeds, bool):
+        _validate.integer("seeds", int(seeds), lo=1)
+        return np.arange(int(seeds), dtype=np.uint32)
+    array = np.asarray(seeds)
+    if array.ndim != 1 or array.size == 0:
+        raise ValueError(f"seeds: expected a positive count or a non-empty 1-D array of integers, got shape {array.shape}")
+    if not np.issubdtype(array.dtype, np.integer):
+        raise ValueError(f"seeds: expected integers, got dtype {array.dtype}")
+    if array.min() < 0 or array.max() > MAX_SEED:
+        raise ValueError(f"seeds: every seed must be in 0..{MAX_SEED}")
+    return array.astype(np.uint32)
+
+
+def check_params(config: VehicleConfig, params) -> Params:
+    """Check a user-supplied params pytree against the config's structure and for NaNs."""
+    if params is None:
+        return config.params()
+    reference = config.params()
+    if jax.tree.structure(params) != jax.tree.structure(reference):
+        raise ValueError("params: structure differs from config.params()")
+    for path, leaf in jax.tree_util.tree_flatten_with_path(params)[0]:
+        value = np.asarray(leaf)
+        if np.issubdtype(value.dtype, np.floating) and not np.all(np.isfinite(value)):
+            raise ValueError(f"params{jax.tree_util.keystr(path)}: must be finite")
+    return params
+
+
+def run(config: VehicleConfig, seeds=1, steps: int = 100, params=None, record: str = "full",
+        devices=None) -> Result:
+    """Run every seed of `config` for `steps` steps as one compiled program.
+
+    Args:
+      config: a :class:`VehicleConfig` (e.g. ``ridax.tasks.task1()``).
+      seeds: a count N (seeds 0..N-1) or an array of integer seeds in [0, 2**32).
+      steps: time steps per vehicle.
+      params: numeric hyperparameters (default ``config.params()``).
+      record: "full" keeps per-step arrays; "bins" only per-bin counts (memory O(S * T / 10)).
+      devices: devices to shard the seed axis over (default: all local devices).
+    Returns:
+      :class:`Result`, seed axis first, in the order of `seeds`.
+    """
+    if not isinstance(config, VehicleConfig):
+        raise ValueError(f"config: expected a VehicleConfig, got {type(config).__name__}")
+    seed_array = seeds_array(seeds)
+    _validate.integer("steps", steps, lo=1)
+    _validate.choice("record", record, RECORDS)
+    params = check_params(config, params)
+    run_fn = make_run(config, int(steps), record)
+    if len(_devices(devices)) == 1:
+        return run_fn(jax.device_put(seed_array, _devices(devices)[0]), params)
+    result = run_fn(shard_seeds(seed_array, devices), params)
+    return jax.tree.map(lambda a: a[: len(seed_array)], result)
+
+
+def _devices(devices):
+    return list(devices) if devices is not None else jax.local_devices()
+
+
+def shard_seeds(seed_array: np.ndarray, devices=None):
+    """Place seeds on a 1-D mesh over `devices`, padding to a multiple of the device count.
+
+    Padding repeats the last seed; :func:`run` slices the padding off again, so results are
+    those of the given seeds alone.
+    """
+    devices = _devices(devices)
+    n = len(devices)
+    padded = int(math.ceil(len(seed_array) / n)) * n
+    seed_array = np.concatenate([seed_array, np.repeat(seed_array[-1:], padded - len(seed_array))])
+    mesh = jax.sharding.Mesh(np.array(devices), ("seeds",))
+    return jax.device_put(seed_array, jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec("seeds")))

@@ -1,0 +1,178 @@
+"""The Rapid Reinforcement Neural Network with its TD linear critic (thesis App. C).
+
+Feed forward, for inputs s [n], feature detectors [p] and action units [q = 5]:
+
+    f_i = sum_h s_h v_hi + xi                      (xi: uniform noise, +-feature_noise)
+    Winner_i = 1 iff f_i = max f_k, i-N <= k <= i+N (local winner-take-all)
+    g_i = Winner_i * f_i
+    a_j = sum_i g_i w_ij + zeta                    (zeta: uniform noise, +-action_noise)
+    action = argmax_j a_j
+
+The TD linear critic (eq. 3-10) P(x) and the internal reinforcement
+R' = R + lambda P(x_{t+1}) - P(x_t) drive both layers:
+
+    dv_hi = alpha R' e_hi,    dw_ij = alpha' R' e'_ij
+
+Two readings of the traces and the critic's error, chosen by ``critic`` (static):
+
+- ``"printed"``, App. C as printed: P(x) = sign(sum_i c_i g_i + Theta) in {+1, -1},
+  e_hi <- delta e_hi + (1-delta) s_h g_i v_hi, e'_ij <- delta' e'_ij + (1-delta') g_i A_j w_ij,
+  critic error d = R - R'.
+- ``"conventional"`` (default): a linear critic P(x) = sum_i c_i g_i + Theta trained on the
+  TD error d = R', and the traces without the weight factor (s_h g_i and g_i A_j).
+
+In a grid over all eight hyperparameters (128-512 seeds x 100 steps of task 1), the printed
+form never learned to avoid walls (RIDA ~24 collisions per 100 steps, the same as the RI
+alone), nor did a sign-valued critic trained on R'; the conventional form gives the
+thesis's ordering RIDA < RI-only < DA-only. The defaults below are the best such point
+(README, "Reproducing the thesis").
+
+Either way dTheta = critic_rate d and dc_i = critic_rate g_i(x_t) d. A is one-hot on the
+action the DA itself chose, so an RI's punishment lands on the move the DA proposed.
+The update for step t is made at step t + 1, when g(x_{t+1}) is computed anyway for acting,
+so each step runs the feature layer once.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax.numpy as jnp
+from flax import struct
+
+from ridax import _validate
+from ridax.arena import N_ACTIONS
+from ridax.rng import signed
+
+CRITICS = ("printed", "conventional")
+
+
+@struct.dataclass
+class RRNNParams:
+    """Numeric hyperparameters (float32 scalars, or arrays with leading grid axes under vmap)."""
+
+    feature_rate: jnp.ndarray  # alpha
+    action_rate: jnp.ndarray  # alpha'
+    feature_trace: jnp.ndarray  # delta
+    action_trace: jnp.ndarray  # delta'
+    discount: jnp.ndarray  # lambda
+    critic_rate: jnp.ndarray
+    feature_noise: jnp.ndarray  # scale of xi
+    action_noise: jnp.ndarray  # scale of zeta
+
+
+@struct.dataclass
+class RRNNState:
+    """One DA's learner state. Shapes for n inputs and p features."""
+
+    v: jnp.ndarray  # [n, p] input -> feature weights
+    w: jnp.ndarray  # [p, 5] feature -> action weights
+    trace_v: jnp.ndarray  # [n, p]
+    trace_w: jnp.ndarray  # [p, 5]
+    critic_w: jnp.ndarray  # [p]
+    critic_b: jnp.ndarray  # [] Theta
+    last_g: jnp.ndarray  # [p] g(x_t) of the step awaiting its update
+    last_p: jnp.ndarray  # [] P(x_t)
+    pending: jnp.ndarray  # [] bool, a step awaits its update
+
+
+NUMERIC_FIELDS = tuple(f.name for f in dataclasses.fields(RRNNParams))
+
+
+@dataclasses.dataclass(frozen=True)
+class RRNN:
+    """RRNN DA spec. ``features`` and ``neighbourhood`` (N) and ``critic`` are static."""
+
+    features: int = 20
+    neighbourhood: int = 1
+    critic: str = "conventional"
+    feature_rate: float = 1.0
+    action_rate: float = 0.5
+    feature_trace: float = 0.0
+    action_trace: float = 0.0
+    discount: float = 0.0
+    critic_rate: float = 1.0
+    feature_noise: float = 0.1
+    action_noise: float = 0.2
+
+    name = "rrnn"
+    n_noise_per_feature = 1
+
+    def __post_init__(self):
+        _validate.integer("learner.features", self.features, lo=1, hi=4096)
+        _validate.integer("learner.neighbourhood", self.neighbourhood, lo=0, hi=self.features)
+        _validate.choice("learner.critic", self.critic, CRITICS)
+        for name in ("feature_rate", "action_rate", "critic_rate"):
+            _validate.number(f"learner.{name}", getattr(self, name), 0.0, 1.0)
+        for name in ("feature_trace", "action_trace"):
+            _validate.number(f"learner.{name}", getattr(self, name), 0.0, 1.0, hi_open=True)
+        _validate.number("learner.discount", self.discount, 0.0, 1.0)
+        for name in ("feature_noise", "action_noise"):
+            _validate.number(f"learner.{name}", getattr(self, name), 0.0, 1e3)
+
+    @property
+    def n_noise(self) -> int:
+        return self.features + N_ACTIONS
+
+    def n_init(self, n_inputs: int) -> int:
+        return n_inputs * self.features + self.features * N_ACTIONS + self.features + 1
+
+    def params(self) -> RRNNParams:
+        return RRNNParams(**{name: jnp.float32(getattr(self, name)) for name in NUMERIC_FIELDS})
+
+    def init(self, params: RRNNParams, n_inputs: int, u_init) -> RRNNState:
+        """Weights uniform in [-1, 1] (App. C); traces zero. u_init: [n_init(n_inputs)]."""
+        n, p = n_inputs, self.features
+        weights = signed(u_init, 1.0)
+        v = weights[: n * p].reshape(n, p)
+        w = weights[n * p: n * p + p * N_ACTIONS].reshape(p, N_ACTIONS)
+        critic_w = weights[n * p + p * N_ACTIONS: -1]
+        return RRNNState(
+            v=v, w=w, trace_v=jnp.zeros_like(v), trace_w=jnp.zeros_like(w),
+            critic_w=critic_w, critic_b=weights[-1], last_g=jnp.zeros(p, jnp.float32),
+            last_p=jnp.float32(0.0), pending=jnp.bool_(False),
+        )
+
+    def features_of(self, params: RRNNParams, v, x, u_features):
+        """g [p]: the winner-take-all feature layer for input x [n]."""
+        f = x @ v + signed(u_features, params.feature_noise)
+        n_hood = self.neighbourhood
+        if n_hood == 0:
+            return f
+        padded = jnp.pad(f, n_hood, constant_values=-jnp.inf)
+        hood_max = padded[: self.features]
+        for shift in range(1, 2 * n_hood + 1):
+            hood_max = jnp.maximum(hood_max, padded[shift: shift + self.features])
+        return jnp.where(f >= hood_max, f, 0.0)
+
+    def step(self, params: RRNNParams, state: RRNNState, x, reinforcement, u):
+        """Update for the previous step, then act on x. u: [features + 5] uniforms."""
+        g = self.features_of(params, state.v, x, u[: self.features])
+        value = g @ state.critic_w + state.critic_b
+        p_now = jnp.where(value > 0, 1.0, -1.0) if self.critic == "printed" else value
+
+        internal = reinforcement + params.discount * p_now - state.last_p  # R'
+        internal = jnp.where(state.pending, internal, 0.0)
+        critic_error = reinforcement - internal if self.critic == "printed" else internal
+        critic_error = jnp.where(state.pending, critic_error, 0.0)
+        critic_w = state.critic_w + params.critic_rate * critic_error * state.last_g
+        critic_b = state.critic_b + params.critic_rate * critic_error
+        v = state.v + params.feature_rate * internal * state.trace_v
+        w = state.w + params.action_rate * internal * state.trace_w
+
+        a = g @ w + signed(u[self.features:], params.action_noise)
+        action = jnp.argmax(a).astype(jnp.int32)
+
+        chosen = jnp.zeros(N_ACTIONS, jnp.float32).at[action].set(1.0)
+        eligibility_v = x[:, None] * g[None, :]
+        eligibility_w = g[:, None] * chosen[None, :]
+        if self.critic == "printed":
+            eligibility_v = eligibility_v * v
+            eligibility_w = eligibility_w * w
+        trace_v = params.feature_trace * state.trace_v + (1.0 - params.feature_trace) * eligibility_v
+        trace_w = params.action_trace * state.trace_w + (1.0 - params.action_trace) * eligibility_w
+        new_state = RRNNState(
+            v=v, w=w, trace_v=trace_v, trace_w=trace_w, critic_w=critic_w, critic_b=critic_b,
+            last_g=g, last_p=p_now, pending=jnp.bool_(True),
+        )
+        return action, new_state
