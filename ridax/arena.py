@@ -12,7 +12,12 @@ Table 7-1 starts ((3,2,7), (2,7,2), (8,6,4), (3,8,3), (0,9,7)) face a free cell.
 
 The five actions L, LF, F, RF, R turn the heading by -2, -1, 0, +1, +2 and then move one
 cell along the new heading (fig. 7-2); the vehicle cannot reverse. A move into a wall is a
-collision: it is blocked, and the vehicle keeps its cell and its heading.
+collision: it is blocked, and the vehicle keeps its cell and its heading. A reflex's move
+is the exception: a blocked reflex turn still turns the vehicle in place. Without it, a
+vehicle that enters a corner diagonally (say (0, 0) facing heading 1) faces walls for all
+five actions and is trapped for good, whereas the thesis's reflexive vehicle "could find a
+new unobstructed path after every collision" (7.3.3); the DA alone stays trapped, as its
+vehicle "continued to collide until virtually the end of the trial" (7.4.3).
 """
 
 from __future__ import annotations
@@ -188,19 +193,22 @@ def turn(heading, action):
     return (heading + jnp.asarray(TURNS)[action]) % N_HEADINGS
 
 
-def move(blocked, row, col, heading, action):
+def move(blocked, row, col, heading, action, turn_if_blocked=False):
     """Apply one action (thesis fig. 7-2) to a pose.
 
     Args:
       blocked: bool [H, W, 8] from :class:`ArenaTables`.
       row, col, heading, action: int32 scalars (or matching arrays).
+      turn_if_blocked: bool; if set, a blocked move still takes its turn (the vehicle turns
+        in place). The engine sets it when a reflex moves the vehicle.
     Returns:
-      (row, col, heading, collided): a blocked move leaves the pose unchanged.
+      (row, col, heading, collided): a blocked move keeps the cell, and the heading too
+      unless `turn_if_blocked`.
     """
     new_heading = turn(heading, action)
     collided = blocked[row, col, new_heading]
     deltas = jnp.asarray(DELTAS)
     row_next = jnp.where(collided, row, row + deltas[new_heading, 0])
     col_next = jnp.where(collided, col, col + deltas[new_heading, 1])
-    heading_next = jnp.where(collided, heading, new_heading)
+    heading_next = jnp.where(collided & ~jnp.asarray(turn_if_blocked), heading, new_heading)
     return row_next, col_next, heading_next, collided

@@ -14,7 +14,7 @@ One step, for each vehicle (DESIGN.md, "One step, as data"):
     senses += whiskers(pose, phi_DA)                        (the whiskers test the DA's move)
     RI_k    -> Proposal(active, action, R_k)                for each RI
     action, R, winner = arbitrate(...)                      (precedence masking)
-    pose', blocked = move(pose, action)
+    pose', blocked = move(pose, action)                    (a reflex's blocked move still turns)
     collided = blocked, or the DA's attempted move touched a wall
     R = R_winner, or collision_reinforcement if the DA acted and collided (the DA-only vehicle)
 
@@ -247,7 +247,9 @@ def make_vehicle(config: VehicleConfig):
         else:
             action, winner, preempted, ri_reinforcement = da_action, jnp.int32(0), False, jnp.float32(0.0)
 
-        row, col, heading, blocked_move = arena_lib.move(blocked, state.row, state.col, state.heading, action)
+        row, col, heading, blocked_move = arena_lib.move(
+            blocked, state.row, state.col, state.heading, action, turn_if_blocked=winner > 0
+        )
         collided = blocked_move | (senses["whiskers"].any() & ~preempted)
         reinforcement = jnp.where(
             winner > 0, ri_reinforcement, jnp.where(collided, params.collision_reinforcement, 0.0)

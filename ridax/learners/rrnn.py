@@ -18,14 +18,16 @@ Two readings of the traces and the critic's error, chosen by ``critic`` (static)
 - ``"printed"``, App. C as printed: P(x) = sign(sum_i c_i g_i + Theta) in {+1, -1},
   e_hi <- delta e_hi + (1-delta) s_h g_i v_hi, e'_ij <- delta' e'_ij + (1-delta') g_i A_j w_ij,
   critic error d = R - R'.
-- ``"conventional"`` (default): a linear critic P(x) = sum_i c_i g_i + Theta trained on the
-  TD error d = R', and the traces without the weight factor (s_h g_i and g_i A_j).
+- ``"conventional"`` (default): P(x) = tanh(sum_i c_i g_i + Theta), the smooth form of the
+  printed sign, so R' stays bounded, trained on the TD error d = R'; and the traces
+  without the weight factor (s_h g_i and g_i A_j).
 
-In a grid over all eight hyperparameters (128-512 seeds x 100 steps of task 1), the printed
-form never learned to avoid walls (RIDA ~24 collisions per 100 steps, the same as the RI
-alone), nor did a sign-valued critic trained on R'; the conventional form gives the
-thesis's ordering RIDA < RI-only < DA-only. The defaults below are the best such point
-(README, "Reproducing the thesis").
+In grids over the hyperparameters (256 seeds x 100 steps of task 1 per point), the printed
+form never learned to avoid walls (RIDA ~24 collisions per 100 steps, no better than the
+RI alone), nor did a sign-valued critic trained on R'; an unbounded linear critic diverged
+to NaN. The conventional form learns: the defaults below are the grid point with the
+fewest RIDA collisions whose collision rate falls over the trial (README, "Reproducing
+the thesis").
 
 Either way dTheta = critic_rate d and dc_i = critic_rate g_i(x_t) d. A is one-hot on the
 action the DA itself chose, so an RI's punishment lands on the move the DA proposed.
@@ -86,14 +88,14 @@ class RRNN:
     features: int = 20
     neighbourhood: int = 1
     critic: str = "conventional"
-    feature_rate: float = 1.0
+    feature_rate: float = 0.01
     action_rate: float = 0.5
     feature_trace: float = 0.0
-    action_trace: float = 0.0
-    discount: float = 0.0
-    critic_rate: float = 1.0
+    action_trace: float = 0.5
+    discount: float = 0.2
+    critic_rate: float = 0.2
     feature_noise: float = 0.1
-    action_noise: float = 0.2
+    action_noise: float = 0.05
 
     name = "rrnn"
     n_noise_per_feature = 1
@@ -149,7 +151,7 @@ class RRNN:
         """Update for the previous step, then act on x. u: [features + 5] uniforms."""
         g = self.features_of(params, state.v, x, u[: self.features])
         value = g @ state.critic_w + state.critic_b
-        p_now = jnp.where(value > 0, 1.0, -1.0) if self.critic == "printed" else value
+        p_now = jnp.where(value > 0, 1.0, -1.0) if self.critic == "printed" else jnp.tanh(value)
 
         internal = reinforcement + params.discount * p_now - state.last_p  # R'
         internal = jnp.where(state.pending, internal, 0.0)

@@ -1,0 +1,5 @@
+import sys
+
+from ridax.cli import main
+
+sys.exit(main())
