@@ -245,7 +245,7 @@ def make_vehicle(config: VehicleConfig):
             preempted = (winner > 0) & jnp.asarray(stacked.preempts, bool)[jnp.maximum(winner - 1, 0)]
             ri_reinforcement = arb.reinforcement
         else:
-            action, winner, preempted, ri_reinforcement = da_action, jnp.int32(0), False, jnp.float32(0.0)
+            action, winner, preempted, ri_reinforcement = da_action, jnp.int32(0), jnp.bool_(False), jnp.float32(0.0)
 
         row, col, heading, blocked_move = arena_lib.move(
             blocked, state.row, state.col, state.heading, action, turn_if_blocked=winner > 0
@@ -323,16 +323,38 @@ def make_run(config: VehicleConfig, steps: int, record: str = "full"):
 
     Seeds are vmapped; params are shared by all seeds (vmap ``run_fn`` over a params pytree
     with a leading axis for a grid). Cached per (config, steps, record): one compile each.
+    ``run_fn`` is compiled with XLA options that keep each seed's arithmetic independent of
+    the batch size, so it must be the outermost ``jit``; to embed a run in your own jitted
+    program, use the unjitted :func:`make_run_one` instead.
     """
     _validate.integer("steps", steps, lo=1)
     _validate.choice("record", record, RECORDS)
-    return jax.jit(jax.vmap(make_run_one(config, steps, record), in_axes=(0, None)))
+    options = _batch_invariant_options()
+    return jax.jit(jax.vmap(make_run_one(config, steps, record), in_axes=(0, None)),
+                   **({"compiler_options": options} if options else {}))
+
+
+#: XLA:CPU's YNNPACK library fusions (on by default in recent jaxlibs) sum a vmapped dot's
+#: products in an order that depends on the batch size, so a seed's float results changed
+#: with the number of seeds run beside it. Without them XLA's own loops keep each vehicle's
+#: arithmetic the same at any batch size (and task 1 ran faster on the CPU, 1.2 vs 1.9 us).
+_NO_YNN = {"xla_cpu_experimental_ynn_fusion_type": ""}
+
+
+@functools.lru_cache(maxsize=1)
+def _batch_invariant_options():
+    """``_NO_YNN`` where this jaxlib and backend accept it, else None."""
+    try:
+        jax.jit(lambda x: x + 1, compiler_options=_NO_YNN)(jnp.int32(0)).block_until_ready()
+    except Exception:  # an older jaxlib without the option, or a backend that refuses it
+        return None
+    return _NO_YNN
 
 
 def seeds_array(seeds) -> np.ndarray:
     """Validate `seeds` (a count, or integer seeds) into uint32 [S]; ValueError names the problem."""
     if isinstance(seeds, (int, np.integer)) and not isinstance(seeds, bool):
-        _validate.integer("seeds", int(seeds), lo=1)
+        _validate.integer("seeds", int(seeds), lo=1, hi=MAX_SEED + 1)
         return np.arange(int(seeds), dtype=np.uint32)
     array = np.asarray(seeds)
     if array.ndim != 1 or array.size == 0:

@@ -1,0 +1,28 @@
+"""Shared fixtures: the thesis arena and task configurations, and their runs, computed once."""
+from __future__ import annotations
+
+import pytest
+
+import ridax
+from helpers import N_SEEDS, STEPS
+
+
+@pytest.fixture(scope="session")
+def thesis_arena():
+    return ridax.arena.thesis()
+
+
+@pytest.fixture(scope="session")
+def task1_config():
+    return ridax.tasks.task1()
+
+
+@pytest.fixture(scope="session")
+def task1_full(task1_config):
+    """task 1, N_SEEDS seeds x STEPS steps, record="full"."""
+    return ridax.run(task1_config, seeds=N_SEEDS, steps=STEPS)
+
+
+@pytest.fixture(scope="session")
+def task1_bins(task1_config):
+    return ridax.run(task1_config, seeds=N_SEEDS, steps=STEPS, record="bins")
