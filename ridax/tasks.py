@@ -41,3 +41,18 @@ def task1(ri: bool = True, arena: arena_lib.Arena | None = None, learner: RRNN |
         learner=learner or RRNN(), reflexes=(CollisionReflex(sustain=sustain),) if ri else (),
         start=THESIS_START,
     )
+
+
+#: Named vehicles for the command line and sweeps: name -> builder of a default config.
+REGISTRY = {
+    "task0": task0,
+    "task1": task1,
+    "task1-no-ri": lambda: task1(ri=False),
+}
+
+
+def get(name: str) -> VehicleConfig:
+    """The default config of a named task (see ``REGISTRY``); ValueError for an unknown name."""
+    if name not in REGISTRY:
+        raise ValueError(f"task: unknown task {name!r}; known: {', '.join(sorted(REGISTRY))}")
+    return REGISTRY[name]()
