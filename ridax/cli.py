@@ -52,6 +52,27 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--arena", default=None, help="an ASCII map file (default: the thesis arena)")
     run.add_argument("--sustain", type=int, default=1, help="steps the collision RI keeps control, default 1")
     run.add_argument("--out", default=None, help="directory for summary.json, per-seed arrays (.npz) and pictures")
+    cmp = sub.add_parser(
+        "compare", help="compare the learning speed of two or more tasks or sweep grid points",
+        description="Compare the learning speed of two or more variants: the named tasks, run over "
+                    "--seeds seeds for --steps steps, or every grid point of --sweeps directories. "
+                    "For total collisions, the area under the collision curve and the steps to the "
+                    "first collision-free window: means with 95%% CIs, bootstrap CIs of the mean and "
+                    "the IQM, and against the baseline the probability of improvement, Mann-Whitney U, "
+                    "Welch's t, Cohen's d and the seeds needed for 80%% power.",
+    )
+    cmp.add_argument("tasks", nargs="*", metavar="TASK", help="task names (e.g. task1 task1-no-ri task0)")
+    cmp.add_argument("--sweeps", nargs="+", metavar="DIR", default=None,
+                     help="sweep directories to compare instead of tasks; each grid point is a variant")
+    cmp.add_argument("--seeds", type=int, default=256, help="number of seeds (0..N-1), at least 2, default 256")
+    cmp.add_argument("--steps", type=int, default=100, help="time steps per vehicle, default 100")
+    cmp.add_argument("--reps", type=int, default=1000, help="bootstrap resamples, default 1000")
+    cmp.add_argument("--seed", type=int, default=0, help="seed of the bootstrap resamples, default 0")
+    cmp.add_argument("--window-bins", type=int, default=3,
+                     help="bins in the collision-free window of the criterion, default 3 (30 steps)")
+    cmp.add_argument("--baseline", default=None, help="the variant the others are compared with (default: the first)")
+    cmp.add_argument("--out", default=None,
+                     help="directory for report.md, results.csv, results.json and learning_curves.png")
     return parser
 
 
@@ -155,10 +176,52 @@ def cmd_run(args) -> int:
     return 0
 
 
+def cmd_compare(args) -> int:
+    from ridax import compare as compare_lib, tasks as tasks_lib
+
+    if args.tasks and args.sweeps:
+        raise UsageError("compare: give task names or --sweeps, not both")
+    if not args.tasks and not args.sweeps:
+        raise UsageError("compare: give two or more task names, or --sweeps DIR [DIR ...]")
+    if args.reps < 1:
+        raise UsageError(f"--reps: must be at least 1, got {args.reps}")
+    if args.seed < 0:
+        raise UsageError(f"--seed: must be non-negative, got {args.seed}")
+    if args.window_bins < 1:
+        raise UsageError(f"--window-bins: must be at least 1, got {args.window_bins}")
+    out = Path(args.out) if args.out else None
+    if out is not None and out.exists() and not out.is_dir():
+        raise UsageError(f"--out: {out} exists and is not a directory")
+    if args.sweeps:
+        variants = compare_lib.variants_from_sweeps(args.sweeps)
+        bin_steps = compare_lib.sweeps_bin_steps(args.sweeps)
+        source = f"{len(args.sweeps)} sweep(s)"
+    else:
+        if len(args.tasks) < 2:
+            raise UsageError(f"compare: need at least two variants, got {len(args.tasks)} ({args.tasks[0]})")
+        configs = [tasks_lib.get(name) for name in args.tasks]  # unknown names fail here
+        if args.seeds < 2:
+            raise UsageError(f"--seeds: need at least 2 seeds to compare, got {args.seeds}")
+        if args.steps < 1:
+            raise UsageError(f"--steps: must be at least 1, got {args.steps}")
+        if args.baseline is not None and args.baseline not in args.tasks:
+            raise UsageError(f"--baseline: {args.baseline!r} is not one of the tasks ({', '.join(args.tasks)})")
+        bin_steps = configs[0].bin_steps
+        print(f"ridax compare: running {', '.join(args.tasks)}: {args.seeds} seeds x {args.steps} steps", flush=True)
+        variants = compare_lib.variants_from_run(args.tasks, args.seeds, args.steps)
+        source = "runs"
+    report = compare_lib.compare_variants(variants, out_dir=out, bin_steps=bin_steps, window_bins=args.window_bins,
+                                          reps=args.reps, seed=args.seed, baseline=args.baseline)
+    print(compare_lib.format_table(report))
+    if out is not None:
+        print(f"wrote {out}/report.md, results.csv, results.json and learning_curves.png ({source})")
+    return 0
+
+
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     try:
-        return {"run": cmd_run}[args.command](args)
+        return {"run": cmd_run, "compare": cmd_compare}[args.command](args)
     except ValueError as error:  # configuration and input errors, raised before compiling
         print(f"ridax: error: {error}", file=sys.stderr)
         return 2

@@ -36,11 +36,14 @@ from flax import struct
 
 from ridax import _validate, arena as arena_lib, rng, sensors
 from ridax.arbitration import arbitrate
+from ridax.reflexes import Proposal
 from ridax.learners.base import Forward
 from ridax.learners.rrnn import RRNN
 
 RECORDS = ("full", "bins")
-DA_INPUTS = {"sonar": sensors.SONAR_INPUTS}
+#: DA input kinds and their widths: the sonar and the light ring one-hot (near/middle/far),
+#: and the sonar's binary "wall within near_within steps" units of vehicle 4 (App. D).
+DA_INPUTS = {"sonar": sensors.SONAR_INPUTS, "light": sensors.SONAR_INPUTS, "sonar_near": sensors.N_RING}
 MAX_SEED = 2**32 - 1
 
 
@@ -61,6 +64,18 @@ class VehicleConfig:
         <= 5 < far).
       rng: "hash" or "threefry" (``ridax.rng``).
       bin_steps: the width of the metric bins (the thesis plots per 10 steps).
+      critics: reflexes that never take control, only reinforce: when the DA acts, the
+        highest-ranked active critic's reinforcement reaches it (the "simple reinforcement"
+        of the no-RI comparison vehicles, 7.5, 7.6).
+      light: (row, col) of the light source, or None for the map's ``L`` (if any).
+      light_threshold, light_decay: the photo-resistor response (``sensors.photo_response``).
+      near_within: the "near" distance of the binary sonar input ``sonar_near``.
+      legs: start poses of successive legs (task 2's protocol, 7.5.3); when given, a leg ends
+        when the vehicle comes within ``goal_radius`` (Chebyshev) of the light or after
+        ``leg_steps`` steps, the vehicle is placed at the next start and the same DA learns
+        on; after the last leg the vehicle stops. ``start`` is then ``legs[0]``.
+      pretrain: ((config, steps), ...) phases the DA is trained on first, inside the same
+        compiled program (task 3 starts from a DA trained 200 steps on task 2, 7.6.2).
     """
 
     name: str
@@ -74,6 +89,15 @@ class VehicleConfig:
     sonar_middle: int = 5
     rng: str = "hash"
     bin_steps: int = 10
+    critics: tuple = ()
+    light: tuple[int, int] | None = None
+    light_threshold: float = 2.0
+    light_decay: float = 2.0
+    near_within: int = 3
+    legs: tuple = ()
+    leg_steps: int = 400
+    goal_radius: int = 0
+    pretrain: tuple = ()
 
     def __post_init__(self):
         if not isinstance(self.arena, arena_lib.Arena):
@@ -89,6 +113,39 @@ class VehicleConfig:
             raise ValueError(f"reflexes.rank: components {names} share rank {duplicates[0]}; ranks must be unique")
         if not self.da_inputs or any(name not in DA_INPUTS for name in self.da_inputs):
             raise ValueError(f"da_inputs: {self.da_inputs!r}; each must be one of {sorted(DA_INPUTS)}")
+        if not isinstance(self.critics, tuple):
+            raise ValueError("critics: expected a tuple of reflexes")
+        if self.light is not None:
+            try:
+                row, col = (int(v) for v in self.light)
+            except (TypeError, ValueError):
+                raise ValueError(f"light: expected (row, col), got {self.light!r}") from None
+            if not self.arena.is_free(row, col):
+                raise ValueError(f"light: ({row}, {col}) is outside arena {self.arena.name!r} or inside a wall")
+            object.__setattr__(self, "light", (row, col))
+        needs_light = "light" in self.da_inputs or self.legs or any(
+            getattr(r, "needs_light", False) for r in self.reflexes + self.critics)
+        if needs_light and self.light_cell is None:
+            raise ValueError(f"light: this vehicle needs a light, and arena {self.arena.name!r} has no 'L' and no light was given")
+        _validate.number("light_threshold", self.light_threshold, 0.0, 1e3, lo_open=True)
+        _validate.number("light_decay", self.light_decay, 0.0, 1e3, lo_open=True)
+        _validate.integer("near_within", self.near_within, lo=1)
+        if not isinstance(self.legs, tuple):
+            raise ValueError("legs: expected a tuple of (row, col, heading) poses")
+        legs = tuple(self.arena.validate_pose(pose, f"legs[{i}]") for i, pose in enumerate(self.legs))
+        object.__setattr__(self, "legs", legs)
+        _validate.integer("leg_steps", self.leg_steps, lo=1)
+        _validate.integer("goal_radius", self.goal_radius, lo=0)
+        if not isinstance(self.pretrain, tuple):
+            raise ValueError("pretrain: expected a tuple of (VehicleConfig, steps) pairs")
+        for i, phase in enumerate(self.pretrain):
+            if not (isinstance(phase, tuple) and len(phase) == 2 and isinstance(phase[0], VehicleConfig)):
+                raise ValueError(f"pretrain[{i}]: expected a (VehicleConfig, steps) pair")
+            _validate.integer(f"pretrain[{i}].steps", phase[1], lo=1)
+            if phase[0].learner != self.learner or phase[0].n_inputs != self.n_inputs:
+                raise ValueError(f"pretrain[{i}]: its DA ({phase[0].learner}, {phase[0].n_inputs} inputs) differs from this vehicle's")
+        if legs:
+            object.__setattr__(self, "start", legs[0])
         if self.start is not None:
             object.__setattr__(self, "start", self.arena.validate_pose(self.start, "start"))
         _validate.number("collision_reinforcement", self.collision_reinforcement, -1e6, 1e6)
@@ -98,7 +155,17 @@ class VehicleConfig:
         _validate.integer("bin_steps", self.bin_steps, lo=1)
 
     def replace(self, **changes) -> "VehicleConfig":
+        if "legs" in changes and "start" not in changes and changes["legs"]:
+            changes["start"] = tuple(changes["legs"][0])
         return dataclasses.replace(self, **changes)
+
+    @property
+    def light_cell(self) -> tuple[int, int] | None:
+        return self.light if self.light is not None else self.arena.light
+
+    @property
+    def ranked_critics(self) -> tuple:
+        return tuple(sorted(self.critics, key=lambda r: r.rank))
 
     @property
     def ranked_reflexes(self) -> tuple:
@@ -120,6 +187,7 @@ class VehicleConfig:
             learner=self.learner.params(),
             reflexes=tuple(r.params() for r in self.ranked_reflexes),
             collision_reinforcement=jnp.float32(self.collision_reinforcement),
+            critics=tuple(r.params() for r in self.ranked_critics),
         )
 
 
@@ -128,6 +196,7 @@ class Params:
     learner: Any
     reflexes: tuple
     collision_reinforcement: jnp.ndarray
+    critics: tuple = ()
 
 
 @struct.dataclass
@@ -140,6 +209,12 @@ class VehicleState:
     learner: Any
     reflexes: tuple
     reinforcement: jnp.ndarray  # float32 [], R for the last step, not yet learned from
+    teacher: jnp.ndarray  # int32 [], the winning RI's action at the last step, -1 if the DA acted
+    critics: tuple = ()
+    leg: jnp.ndarray = 0  # int32 [], the current leg (legs protocol)
+    leg_t: jnp.ndarray = 0  # int32 [], steps taken in the current leg
+    steps_to_goal: jnp.ndarray = 0  # int32 [n_legs], steps each leg took (leg_steps if not found)
+    leg_collisions: jnp.ndarray = 0  # int32 [n_legs]
 
 
 @struct.dataclass
@@ -169,6 +244,9 @@ class Result:
     positive_per_bin, negative_per_bin: int32 [S, B], steps with R > 0, R < 0.
     collisions: bool [S, T], winner: int8 [S, T], reinforcement: float32 [S, T] and
       poses: int8 [S, T + 1, 3] (start pose first), with record="full"; None with "bins".
+    steps_to_light, leg_collisions: int32 [S, n_legs] with a legs protocol (task 2): steps
+      each leg took to reach the light (``leg_steps`` where it was not found) and its
+      collisions; None otherwise.
     final: the VehicleState after the last step (learner state included).
     """
 
@@ -178,6 +256,8 @@ class Result:
     positive_per_bin: jnp.ndarray
     negative_per_bin: jnp.ndarray
     final: VehicleState
+    steps_to_light: Any = None
+    leg_collisions: Any = None
     collisions: Any = None
     winner: Any = None
     reinforcement: Any = None
@@ -197,21 +277,40 @@ def _free_poses(arena: arena_lib.Arena) -> np.ndarray:
 def make_vehicle(config: VehicleConfig):
     """(init, step) pure functions for one vehicle of `config`.
 
-    init(seed: uint32 [], params) -> VehicleState
+    init(seed: uint32 [], params, learner=None) -> VehicleState  (learner: a trained DA state)
     step(state, params) -> (VehicleState, StepRecord)
     """
     tables = config.arena.tables
     blocked = jnp.asarray(tables.blocked)
     sonar_levels = jnp.asarray(sensors.sonar_levels(tables, config.sonar_near, config.sonar_middle))
-    reflexes = config.ranked_reflexes
+    sonar_near = jnp.asarray(sensors.near_binary(tables, config.near_within))
+    light_cell = config.light_cell
+    if light_cell is not None:
+        intensity_np = sensors.light_intensity(config.arena.walls, light_cell, config.light_threshold, config.light_decay)
+        light_intensity = jnp.asarray(intensity_np)
+        light_levels = jnp.asarray(sensors.light_levels(
+            intensity_np, config.sonar_near, config.sonar_middle, config.light_threshold, config.light_decay))
+    reflexes, critics = config.ranked_reflexes, config.ranked_critics
     learner = config.learner
     n_inputs = config.n_inputs
     generator = config.rng
     free_poses = jnp.asarray(_free_poses(config.arena))
+    legs = jnp.asarray(np.array(config.legs, np.int32).reshape(-1, 3))
+    n_legs = len(config.legs)
 
-    def init(seed, params: Params) -> VehicleState:
+    def sense(row, col, heading):
+        senses = {"sonar": sensors.sonar(sonar_levels, row, col, heading),
+                  "sonar_near": sonar_near[row, col, heading]}
+        if light_cell is not None:
+            senses["light"] = sensors.one_hot_levels(light_levels[row, col, heading])
+            senses["light_intensity"] = light_intensity[row, col, heading]
+        return senses
+
+    def init(seed, params: Params, learner_state=None) -> VehicleState:
         seed = jnp.asarray(seed, jnp.uint32)
-        u_init = rng.uniform(generator, seed, 0, rng.STREAM_INIT, (learner.n_init(n_inputs),))
+        if learner_state is None:
+            u_init = rng.uniform(generator, seed, 0, rng.STREAM_INIT, (learner.n_init(n_inputs),))
+            learner_state = learner.init(params.learner, n_inputs, u_init)
         if config.start is None:
             u = rng.uniform(generator, seed, 0, rng.STREAM_START, (1,))[0]
             index = jnp.minimum((u * free_poses.shape[0]).astype(jnp.int32), free_poses.shape[0] - 1)
@@ -219,49 +318,102 @@ def make_vehicle(config: VehicleConfig):
         else:
             row, col, heading = (jnp.int32(v) for v in config.start)
         return VehicleState(
-            seed=seed, t=jnp.int32(0), row=row, col=col, heading=heading,
-            learner=learner.init(params.learner, n_inputs, u_init),
+            seed=seed, t=jnp.int32(0), row=row, col=col, heading=heading, learner=learner_state,
             reflexes=tuple(r.init() for r in reflexes), reinforcement=jnp.float32(0.0),
+            teacher=jnp.int32(-1), critics=tuple(r.init() for r in critics),
+            leg=jnp.int32(0), leg_t=jnp.int32(0),
+            steps_to_goal=jnp.full((n_legs,), config.leg_steps, jnp.int32),
+            leg_collisions=jnp.zeros((n_legs,), jnp.int32),
         )
+
+    def propose_all(components, all_params, all_states, senses, state, da_action, t1):
+        """Each component's proposal, in rank order; each RI's whiskers test the move that
+        would reach the actuators without it (the action from below)."""
+        proposals, new_states, contacts = [], [], []
+        below = da_action
+        for component, component_params, component_state in zip(components, all_params, all_states):
+            whiskers = sensors.whiskers(blocked, state.row, state.col, state.heading, below)
+            u = rng.uniform(generator, state.seed, t1, rng.STREAM_REFLEX + component.rank, (component.n_noise,))
+            proposal, new_state = component.propose(
+                component_params, component_state, dict(senses, whiskers=whiskers), da_action, u)
+            proposal = Proposal(*(jnp.asarray(v) for v in proposal))
+            proposals.append(proposal)
+            new_states.append(new_state)
+            contacts.append(whiskers.any())
+            below = jnp.where(proposal.active, proposal.action, below).astype(jnp.int32)
+        return proposals, tuple(new_states), contacts
 
     def step(state: VehicleState, params: Params):
         t1 = state.t + 1
-        senses = {"sonar": sensors.sonar(sonar_levels, state.row, state.col, state.heading)}
+        senses = sense(state.row, state.col, state.heading)
         x = jnp.concatenate([senses[name] for name in config.da_inputs])
         u_learner = rng.uniform(generator, state.seed, t1, rng.STREAM_LEARNER, (learner.n_noise,))
-        da_action, learner_state = learner.step(params.learner, state.learner, x, state.reinforcement, u_learner)
-        senses["whiskers"] = sensors.whiskers(blocked, state.row, state.col, state.heading, da_action)
+        da_action, learner_state = learner.step(
+            params.learner, state.learner, x, state.reinforcement, u_learner, teacher=state.teacher)
+        da_contact = sensors.whiskers(blocked, state.row, state.col, state.heading, da_action).any()
 
-        proposals, reflex_states = [], []
-        for reflex, reflex_params, reflex_state in zip(reflexes, params.reflexes, state.reflexes):
-            u = rng.uniform(generator, state.seed, t1, rng.STREAM_REFLEX + reflex.rank, (reflex.n_noise,))
-            proposal, new_state = reflex.propose(reflex_params, reflex_state, senses, da_action, u)
-            proposals.append(proposal)
-            reflex_states.append(new_state)
+        proposals, reflex_states, contacts = propose_all(
+            reflexes, params.reflexes, state.reflexes, senses, state, da_action, t1)
         if proposals:
-            stacked = jax.tree.map(lambda *xs: jnp.stack([jnp.asarray(v) for v in xs]), *proposals)
+            stacked = jax.tree.map(lambda *xs: jnp.stack(xs), *proposals)
             arb = arbitrate(da_action, stacked.active, stacked.action, stacked.reinforcement)
             action, winner = arb.action, arb.winner
-            preempted = (winner > 0) & jnp.asarray(stacked.preempts, bool)[jnp.maximum(winner - 1, 0)]
+            index = jnp.maximum(winner - 1, 0)
+            # A collision is counted when the move that reached the winner was tried and hit.
+            tried_contact = jnp.where(winner > 0, jnp.stack(contacts)[index] & ~stacked.preempts[index], da_contact)
             ri_reinforcement = arb.reinforcement
         else:
-            action, winner, preempted, ri_reinforcement = da_action, jnp.int32(0), jnp.bool_(False), jnp.float32(0.0)
+            action, winner, tried_contact, ri_reinforcement = da_action, jnp.int32(0), da_contact, jnp.float32(0.0)
+
+        critic_proposals, critic_states, _ = propose_all(
+            critics, params.critics, state.critics, senses, state, da_action, t1)
+        if critic_proposals:
+            stacked = jax.tree.map(lambda *xs: jnp.stack(xs), *critic_proposals)
+            critic = arbitrate(da_action, stacked.active, stacked.action, stacked.reinforcement)
+            critic_active, critic_reinforcement = critic.winner > 0, critic.reinforcement
+        else:
+            critic_active, critic_reinforcement = jnp.bool_(False), jnp.float32(0.0)
 
         row, col, heading, blocked_move = arena_lib.move(
             blocked, state.row, state.col, state.heading, action, turn_if_blocked=winner > 0
         )
-        collided = blocked_move | (senses["whiskers"].any() & ~preempted)
-        reinforcement = jnp.where(
-            winner > 0, ri_reinforcement, jnp.where(collided, params.collision_reinforcement, 0.0)
-        ).astype(jnp.float32)
+        collided = blocked_move | tried_contact
+        da_reinforcement = jnp.where(collided, params.collision_reinforcement,
+                                     jnp.where(critic_active, critic_reinforcement, 0.0))
+        reinforcement = jnp.where(winner > 0, ri_reinforcement, da_reinforcement).astype(jnp.float32)
+
+        leg, leg_t = state.leg, state.leg_t + 1
+        steps_to_goal, leg_collisions = state.steps_to_goal, state.leg_collisions
+        if n_legs:
+            running = state.leg < n_legs
+            on_leg = jnp.arange(n_legs) == state.leg
+            leg_collisions = leg_collisions + (on_leg & collided & running)
+            reached = jnp.maximum(jnp.abs(row - light_cell[0]), jnp.abs(col - light_cell[1])) <= config.goal_radius
+            leg_over = running & (reached | (leg_t >= config.leg_steps))
+            steps_to_goal = jnp.where(on_leg & leg_over & reached, leg_t, steps_to_goal)
+            leg = jnp.where(leg_over, state.leg + 1, state.leg)
+            next_start = legs[jnp.minimum(leg, n_legs - 1)]
+            row = jnp.where(leg_over & (leg < n_legs), next_start[0], row)
+            col = jnp.where(leg_over & (leg < n_legs), next_start[1], col)
+            heading = jnp.where(leg_over & (leg < n_legs), next_start[2], heading)
+            leg_t = jnp.where(leg_over, 0, leg_t)
+
         new_state = VehicleState(
             seed=state.seed, t=t1, row=row, col=col, heading=heading, learner=learner_state,
-            reflexes=tuple(reflex_states), reinforcement=reinforcement,
+            reflexes=reflex_states, reinforcement=reinforcement,
+            teacher=jnp.where(winner > 0, action, -1).astype(jnp.int32), critics=critic_states,
+            leg=leg, leg_t=leg_t, steps_to_goal=steps_to_goal, leg_collisions=leg_collisions,
         )
         record = StepRecord(
             collided=collided, winner=winner.astype(jnp.int8), reinforcement=reinforcement,
             pose=jnp.stack([row, col, heading]).astype(jnp.int8),
         )
+        if n_legs:  # after the last leg the vehicle stops: nothing moves, learns or counts
+            running = state.leg < n_legs
+            new_state = jax.tree.map(lambda new, old: jnp.where(running, new, old), new_state, state)
+            new_state = new_state.replace(t=t1)
+            record = record.replace(collided=record.collided & running,
+                                    reinforcement=jnp.where(running, record.reinforcement, 0.0))
         return new_state, record
 
     return init, step
@@ -277,8 +429,20 @@ def _bin_record(records: StepRecord, n_components: int) -> BinRecord:
     )
 
 
+def _pretrained_learner(config: VehicleConfig, seed, learner_state):
+    """Run `config.pretrain` phases in order, each carrying the DA's state to the next."""
+    for phase_config, phase_steps in config.pretrain:
+        phase = make_run_one(phase_config, phase_steps, "bins")
+        learner_state = phase(seed, phase_config.params(), learner_state).final.learner
+    return learner_state
+
+
 def make_run_one(config: VehicleConfig, steps: int, record: str = "full"):
-    """A pure function ``run_one(seed, params) -> Result`` for a single vehicle (unbatched)."""
+    """A pure function ``run_one(seed, params, learner=None) -> Result`` for one vehicle.
+
+    ``learner``: a DA state to start from (a trained DA) instead of a fresh one. With
+    ``config.pretrain``, the DA first runs those phases (their own default params).
+    """
     init, step = make_vehicle(config)
     n_components = len(config.reflexes) + 1
     width = config.bin_steps
@@ -289,8 +453,13 @@ def make_run_one(config: VehicleConfig, steps: int, record: str = "full"):
         state, records = jax.lax.scan(lambda s, _: step(s, params), state, None, length=length)
         return state, (_bin_record(records, n_components), records if keep_steps else None)
 
-    def run_one(seed, params: Params) -> Result:
-        state = init(seed, params)
+    def run_one(seed, params: Params, learner_state=None) -> Result:
+        if config.pretrain:
+            if learner_state is None:
+                fresh = init(seed, params)
+                learner_state = fresh.learner
+            learner_state = _pretrained_learner(config, seed, learner_state)
+        state = init(seed, params, learner_state)
         start_pose = jnp.stack([state.row, state.col, state.heading]).astype(jnp.int8)
         pieces = []
         if n_full:
@@ -309,6 +478,8 @@ def make_run_one(config: VehicleConfig, steps: int, record: str = "full"):
                 collisions=records.collided, winner=records.winner, reinforcement=records.reinforcement,
                 poses=jnp.concatenate([start_pose[None], records.pose]),
             )
+        if config.legs:
+            full.update(steps_to_light=state.steps_to_goal, leg_collisions=state.leg_collisions)
         return Result(
             seeds=state.seed, collisions_per_bin=bins.collisions, control_per_bin=bins.control,
             positive_per_bin=bins.positive, negative_per_bin=bins.negative, final=state, **full,
@@ -318,7 +489,7 @@ def make_run_one(config: VehicleConfig, steps: int, record: str = "full"):
 
 
 @functools.lru_cache(maxsize=64)
-def make_run(config: VehicleConfig, steps: int, record: str = "full"):
+def make_run(config: VehicleConfig, steps: int, record: str = "full", with_learner: bool = False):
     """One jitted pure function ``run_fn(seeds: uint32 [S], params) -> Result``.
 
     Seeds are vmapped; params are shared by all seeds (vmap ``run_fn`` over a params pytree
@@ -330,7 +501,12 @@ def make_run(config: VehicleConfig, steps: int, record: str = "full"):
     _validate.integer("steps", steps, lo=1)
     _validate.choice("record", record, RECORDS)
     options = _batch_invariant_options()
-    return jax.jit(jax.vmap(make_run_one(config, steps, record), in_axes=(0, None)),
+    run_one = make_run_one(config, steps, record)
+    if with_learner:  # run_fn(seeds, params, learner_states) with a leading seed axis on the states
+        batched = jax.vmap(run_one, in_axes=(0, None, 0))
+    else:
+        batched = jax.vmap(lambda seed, params: run_one(seed, params), in_axes=(0, None))
+    return jax.jit(batched,
                    **({"compiler_options": options} if options else {}))
 
 
@@ -380,8 +556,27 @@ def check_params(config: VehicleConfig, params) -> Params:
     return params
 
 
+def learner_template(config: VehicleConfig):
+    """The shapes and dtypes of one vehicle's DA state (a pytree of ShapeDtypeStruct)."""
+    init, _ = make_vehicle(config)
+    return jax.eval_shape(lambda: init(jnp.uint32(0), config.params()).learner)
+
+
+def check_learner(config: VehicleConfig, learner, n_seeds: int):
+    """Check trained DA states [n_seeds, ...] against `config`'s DA; ValueError names the leaf."""
+    template = learner_template(config)
+    if jax.tree.structure(learner) != jax.tree.structure(template):
+        raise ValueError(f"learner: its structure does not match this vehicle's DA ({config.learner.name})")
+    for (path, leaf), want in zip(jax.tree_util.tree_flatten_with_path(learner)[0], jax.tree.leaves(template)):
+        shape = tuple(np.shape(leaf))
+        if shape != (n_seeds,) + tuple(want.shape):
+            raise ValueError(f"learner{jax.tree_util.keystr(path)}: shape {shape}, expected "
+                             f"{(n_seeds,) + tuple(want.shape)} for {n_seeds} seeds")
+    return learner
+
+
 def run(config: VehicleConfig, seeds=1, steps: int = 100, params=None, record: str = "full",
-        devices=None) -> Result:
+        devices=None, learner=None) -> Result:
     """Run every seed of `config` for `steps` steps as one compiled program.
 
     Args:
@@ -391,6 +586,8 @@ def run(config: VehicleConfig, seeds=1, steps: int = 100, params=None, record: s
       params: numeric hyperparameters (default ``config.params()``).
       record: "full" keeps per-step arrays; "bins" only per-bin counts (memory O(S * T / 10)).
       devices: devices to shard the seed axis over (default: all local devices).
+      learner: trained DA states with a leading seed axis (e.g. ``result.final.learner`` of
+        an earlier run, or a loaded checkpoint) to start from instead of fresh DAs.
     Returns:
       :class:`Result`, seed axis first, in the order of `seeds`.
     """
@@ -400,10 +597,15 @@ def run(config: VehicleConfig, seeds=1, steps: int = 100, params=None, record: s
     _validate.integer("steps", steps, lo=1)
     _validate.choice("record", record, RECORDS)
     params = check_params(config, params)
-    run_fn = make_run(config, int(steps), record)
+    args = [seed_array]
+    if learner is not None:
+        args.append(check_learner(config, learner, len(seed_array)))
+    run_fn = make_run(config, int(steps), record, learner is not None)
     if len(_devices(devices)) == 1:
-        return run_fn(jax.device_put(seed_array, _devices(devices)[0]), params)
-    result = run_fn(shard_seeds(seed_array, devices), params)
+        placed = [jax.device_put(a, _devices(devices)[0]) for a in args]
+        return run_fn(placed[0], params, *placed[1:])
+    placed = [shard_seeds(a, devices) for a in args]
+    result = run_fn(placed[0], params, *placed[1:])
     return jax.tree.map(lambda a: a[: len(seed_array)], result)
 
 
@@ -411,15 +613,22 @@ def _devices(devices):
     return list(devices) if devices is not None else jax.local_devices()
 
 
-def shard_seeds(seed_array: np.ndarray, devices=None):
-    """Place seeds on a 1-D mesh over `devices`, padding to a multiple of the device count.
+def shard_seeds(seed_array, devices=None):
+    """Place seeds (or any pytree with a leading seed axis) on a 1-D mesh over `devices`,
+    padding the seed axis to a multiple of the device count.
 
     Padding repeats the last seed; :func:`run` slices the padding off again, so results are
     those of the given seeds alone.
     """
     devices = _devices(devices)
     n = len(devices)
-    padded = int(math.ceil(len(seed_array) / n)) * n
-    seed_array = np.concatenate([seed_array, np.repeat(seed_array[-1:], padded - len(seed_array))])
     mesh = jax.sharding.Mesh(np.array(devices), ("seeds",))
-    return jax.device_put(seed_array, jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec("seeds")))
+    sharding = jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec("seeds"))
+
+    def place(a):
+        a = np.asarray(a)
+        padded = int(math.ceil(len(a) / n)) * n
+        a = np.concatenate([a, np.repeat(a[-1:], padded - len(a), axis=0)])
+        return jax.device_put(a, sharding)
+
+    return jax.tree.map(place, seed_array)

@@ -69,3 +69,73 @@ def whiskers(blocked, row, col, heading, action):
     left = contact & (left_wall | ~right_wall)
     right = contact & (right_wall | ~left_wall)
     return jnp.stack([left, right])
+
+
+def line_of_sight(walls: np.ndarray, a: tuple[int, int], b: tuple[int, int]) -> bool:
+    """True if no wall cell lies on the straight segment between cell centres a and b."""
+    (r0, c0), (r1, c1) = a, b
+    n = 4 * max(abs(r1 - r0), abs(c1 - c0)) + 1
+    for s in np.linspace(0.0, 1.0, n):
+        r, c = int(round(r0 + s * (r1 - r0))), int(round(c0 + s * (c1 - c0)))
+        if walls[r, c]:
+            return False
+    return True
+
+
+def photo_response(distance, threshold: float = 2.0, decay: float = 2.0):
+    """The photo-resistor response (7.2.3): linear near the source, exponential beyond.
+
+    1 at the source falling linearly to 0.5 at `threshold` steps, then 0.5 * exp(-(d - threshold) / decay).
+    """
+    distance = np.asarray(distance, np.float64)
+    linear = 1.0 - 0.5 * distance / threshold
+    return np.where(distance <= threshold, linear, 0.5 * np.exp(-(distance - threshold) / decay))
+
+
+def light_intensity(walls: np.ndarray, light: tuple[int, int], threshold: float = 2.0,
+                    decay: float = 2.0) -> np.ndarray:
+    """float32 [H, W, 8, 5]: what each light sensor of the ring reads from each pose.
+
+    A sensor sees the light when the light is within 22.5 degrees of its direction (a
+    sensor's own 45-degree sector; the vehicle's own cell lights every sensor) and no wall
+    lies between (the central wall shields one chamber). It reads the photo response of the
+    Euclidean distance; 0 when it does not see the light.
+    """
+    from ridax.arena import DELTAS
+
+    h, w = walls.shape
+    table = np.zeros((h, w, N_HEADINGS, N_RING), np.float32)
+    lr, lc = light
+    for r in range(h):
+        for c in range(w):
+            if walls[r, c] or not line_of_sight(walls, (r, c), light):
+                continue
+            dr, dc = lr - r, lc - c
+            distance = float(np.hypot(dr, dc))
+            response = float(photo_response(distance, threshold, decay))
+            for heading in range(N_HEADINGS):
+                for k, angle in enumerate(RING_ANGLES):
+                    if distance == 0.0:
+                        table[r, c, heading, k] = response
+                        continue
+                    sr, sc = DELTAS[(heading + angle) % N_HEADINGS]
+                    cos = (sr * dr + sc * dc) / (np.hypot(sr, sc) * distance)
+                    if cos >= np.cos(np.radians(22.5)) - 1e-9:
+                        table[r, c, heading, k] = response
+    return table
+
+
+def light_levels(intensity: np.ndarray, near_max: int = 1, middle_max: int = 5,
+                 threshold: float = 2.0, decay: float = 2.0) -> np.ndarray:
+    """int32 [H, W, 8, 5]: intensity quantised near/middle/far at the sonar's distance bounds.
+
+    A sensor that sees no light reads far.
+    """
+    near = photo_response(near_max, threshold, decay)
+    middle = photo_response(middle_max, threshold, decay)
+    return np.where(intensity >= near, 0, np.where(intensity >= middle, 1, 2)).astype(np.int32)
+
+
+def near_binary(tables: ArenaTables, within: int = 3) -> np.ndarray:
+    """float32 [H, W, 8, 5]: 1 where a sonar ray meets a wall within `within` steps (App. D, vehicle 4)."""
+    return ring_table((tables.wall_distance <= within).astype(np.float32))

@@ -5,10 +5,12 @@ of ``params()`` as a pytree of arrays, so a grid of settings is vmapped, not rec
 
 - ``n_init`` / ``n_noise``: how many uniform [0, 1) numbers ``init`` / ``step`` consume.
 - ``init(params, n_inputs, u_init) -> state``
-- ``step(params, state, x, reinforcement, u) -> (action, state)``: ``x`` float32 [n_inputs]
-  is this step's DA input, ``reinforcement`` the scalar the DA received for its previous
-  step (the learning update for step t is made at step t + 1, when x_{t+1} is known), and
-  ``action`` the int32 index into ``ridax.arena.ACTIONS`` the DA proposes.
+- ``step(params, state, x, reinforcement, u, teacher=-1) -> (action, state)``: ``x`` float32
+  [n_inputs] is this step's DA input, ``reinforcement`` the scalar the DA received for its
+  previous step (the learning update for step t is made at step t + 1, when x_{t+1} is
+  known), ``teacher`` the action the winning RI took at the previous step (-1 when the DA
+  acted): the "richer reinforcement" a supervised DA learns from (7.7.2). ``action`` is the
+  int32 index into ``ridax.arena.ACTIONS`` the DA proposes.
 """
 
 from __future__ import annotations
@@ -43,5 +45,5 @@ class Forward:
     def init(self, params, n_inputs, u_init):
         return jnp.zeros((), jnp.int32)
 
-    def step(self, params, state, x, reinforcement, u):
+    def step(self, params, state, x, reinforcement, u, teacher=-1):
         return jnp.int32(FORWARD), state

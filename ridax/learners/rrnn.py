@@ -147,7 +147,7 @@ class RRNN:
             hood_max = jnp.maximum(hood_max, padded[shift: shift + self.features])
         return jnp.where(f >= hood_max, f, 0.0)
 
-    def step(self, params: RRNNParams, state: RRNNState, x, reinforcement, u):
+    def step(self, params: RRNNParams, state: RRNNState, x, reinforcement, u, teacher=-1):
         """Update for the previous step, then act on x. u: [features + 5] uniforms."""
         g = self.features_of(params, state.v, x, u[: self.features])
         value = g @ state.critic_w + state.critic_b
