@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-TASKS = ("task0", "task1")
+TASKS = ("task0", "task1", "task2", "task3", "task4")
 #: Comparison variants per task: (label, builder name, ri flag, thesis collisions per 100).
 VARIANTS = {
     "task0": [("RI-only", "task0", True, 37)],
@@ -45,13 +45,17 @@ def _parser() -> argparse.ArgumentParser:
                     "over many seeds as one compiled program; print collisions per 100 steps with "
                     "95%% confidence intervals next to the thesis's figures.",
     )
-    run.add_argument("task", choices=TASKS, help="task0: collision RI alone; task1: RRNN DA + collision RI")
+    run.add_argument("task", choices=TASKS, help="task0: collision RI alone; task1: RRNN DA + collision RI; "
+                     "task2: find the light (Table 7-1); task3: avoid the light; task4: the cascade")
     run.add_argument("--no-ri", action="store_true", help="run only the vehicle without reflexive instructors")
     run.add_argument("--seeds", type=int, default=256, help="number of seeds (0..N-1), default 256")
     run.add_argument("--steps", type=int, default=100, help="time steps per vehicle, default 100 (the thesis)")
     run.add_argument("--arena", default=None, help="an ASCII map file (default: the thesis arena)")
     run.add_argument("--sustain", type=int, default=1, help="steps the collision RI keeps control, default 1")
     run.add_argument("--out", default=None, help="directory for summary.json, per-seed arrays (.npz) and pictures")
+    run.add_argument("--save-da", default=None, metavar="FILE", help="save the trained DAs (RIDA vehicle) to FILE")
+    run.add_argument("--load-da", default=None, metavar="FILE",
+                     help="start the DAs from FILE (tasks 1-3; task 3 then skips its task-2 training)")
     cmp = sub.add_parser(
         "compare", help="compare the learning speed of two or more tasks or sweep grid points",
         description="Compare the learning speed of two or more variants: the named tasks, run over "
@@ -73,7 +77,51 @@ def _parser() -> argparse.ArgumentParser:
     cmp.add_argument("--baseline", default=None, help="the variant the others are compared with (default: the first)")
     cmp.add_argument("--out", default=None,
                      help="directory for report.md, results.csv, results.json and learning_curves.png")
+    _add_sweep_parser(sub)
     return parser
+
+
+def _add_sweep_parser(sub) -> None:
+    swp = sub.add_parser(
+        "sweep", help="run a task over many seeds x a grid of hyperparameters into a resumable directory",
+        description="Run a task over --seeds seeds x the cartesian product of the --grid values, in "
+                    "chunks (each one call of one compiled program; the whole sweep compiles once), "
+                    "sharded over the local devices, storing every chunk atomically with a checksum in "
+                    "--out. Rerunning the same command after a crash or Ctrl-C resumes from the stored "
+                    "chunks with identical results; a different config in the same directory is refused. "
+                    "Bad input is one line on stderr and exit status 2, before anything is compiled or "
+                    "written.",
+        epilog="example: ridax sweep task1 --seeds 100000 --steps 1000 --grid learner.action_rate=0.3,0.5 "
+               "--grid collision.sustain=1,3 --out runs/lr_sustain. Hyperparameters of task1: "
+               "learner.{feature_rate,action_rate,feature_trace,action_trace,discount,critic_rate,"
+               "feature_noise,action_noise}, collision.{sustain,reinforcement}, collision_reinforcement "
+               "(ridax.sweep.param_names(config) lists any vehicle's). Multi-host (GPU cluster, TPU pod): "
+               "run the same command on every host with --distributed (or --coordinator/--num-processes/"
+               "--process-id) and --out on a shared filesystem.",
+    )
+    swp.add_argument("task", help="a task name (ridax.tasks.REGISTRY: task0, task1, task1-no-ri, ...)")
+    swp.add_argument("--seeds", required=True, help="number of seeds (0..N-1)")
+    swp.add_argument("--steps", required=True, help="time steps per vehicle")
+    swp.add_argument("--grid", action="append", default=[], metavar="NAME=V1,V2,...",
+                     help="a hyperparameter and its values (repeat for a cartesian product)")
+    swp.add_argument("--out", required=True, help="the sweep directory (created, or resumed)")
+    swp.add_argument("--chunk-seeds", default=None, help="seeds per chunk (default: from the sizes, or the stored chunking)")
+    swp.add_argument("--devices", default=None, help="shard over the first N local devices (default: all)")
+    swp.add_argument("--no-progress", action="store_true", help="no progress bar")
+    swp.add_argument("--repair", action="store_true",
+                     help="delete corrupted chunk files and recompute them (default: refuse, changing nothing)")
+    swp.add_argument("--distributed", action="store_true",
+                     help="call jax.distributed.initialize() first (cluster auto-detection: SLURM, TPU pods, ...)")
+    swp.add_argument("--coordinator", default=None, metavar="HOST:PORT",
+                     help="jax.distributed coordinator address (with --num-processes and --process-id)")
+    swp.add_argument("--num-processes", default=None, help="jax.distributed: number of processes")
+    swp.add_argument("--process-id", default=None, help="jax.distributed: this process's index")
+
+    def error(message):  # argparse's own errors, as one line
+        print(f"ridax sweep: error: {message} (see ridax sweep --help)", file=sys.stderr)
+        sys.exit(2)
+
+    swp.error = error
 
 
 def _variant_configs(args):
@@ -147,8 +195,44 @@ def _write_outputs(out: Path, args, runs, summaries):
     plot_learning_curves(curves, out / "collisions_per_10.png", title=f"{args.task}: {args.seeds} seeds")
 
 
+def cmd_light_task(args) -> int:
+    from ridax import _io, arena as arena_lib, engine, reports
+
+    arena = arena_lib.load(args.arena) if args.arena else arena_lib.thesis()
+    seeds = engine.seeds_array(args.seeds)
+    if args.save_da and Path(args.save_da).is_dir():
+        raise UsageError(f"--save-da: {args.save_da} is a directory")
+    load = None
+    if args.load_da:
+        if args.task == "task4":
+            raise UsageError("--load-da: task4 trains its own instructor and apprentice")
+        path = args.load_da
+        load = lambda config: reports.load_da(path, config, seeds)  # noqa: E731
+        load(reports.REPORTS_CONFIG[args.task](arena))  # fail before any run
+    kwargs = {"steps": args.steps} if args.task == "task3" else {}
+    print(f"ridax run {args.task}: {len(seeds)} seeds, arena {arena.name!r}")
+    lines, summary, results = reports.REPORTS[args.task](seeds, arena, load, **kwargs)
+    print("\n".join(lines))
+    first_label = next(iter(results))
+    if args.save_da:
+        config = reports.REPORTS_CONFIG[args.task](arena)
+        reports.save_da(args.save_da, config, results[first_label])
+        print(f"wrote {args.save_da}")
+    if args.out:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        _io.atomic_write(out / "summary.json", lambda f: f.write(json.dumps(summary, indent=2).encode()))
+        print(f"wrote {out}/summary.json")
+    return 0
+
+
 def cmd_run(args) -> int:
     import ridax
+
+    if args.task in ("task2", "task3", "task4"):
+        if args.seeds < 1:
+            raise UsageError(f"--seeds: must be at least 1, got {args.seeds}")
+        return cmd_light_task(args)
 
     if args.seeds < 1:
         raise UsageError(f"--seeds: must be at least 1, got {args.seeds}")
@@ -218,10 +302,85 @@ def cmd_compare(args) -> int:
     return 0
 
 
+def _int_arg(flag: str, text, lo: int | None = 1):
+    if text is None:
+        return None
+    try:
+        value = int(str(text).strip().replace("_", ""), 10)
+    except ValueError:
+        raise UsageError(f"{flag}: expected an integer, got {text!r}") from None
+    if lo is not None and value < lo:
+        raise UsageError(f"{flag}: must be at least {lo}, got {value}")
+    return value
+
+
+def _grid_arg(items) -> dict:
+    grid = {}
+    for item in items:
+        name, eq, values = item.partition("=")
+        name = name.strip()
+        if not eq or not name:
+            raise UsageError(f"--grid: expected NAME=V1,V2,..., got {item!r}")
+        if name in grid:
+            raise UsageError(f"--grid: {name} given twice")
+        parts = [v.strip() for v in values.split(",")]
+        if not values.strip() or any(not v for v in parts):
+            raise UsageError(f"--grid {name}: empty value in {values!r}")
+        grid[name] = parts
+    return grid
+
+
+def cmd_sweep(args) -> int:
+    from ridax import sweep as sweep_lib
+    from ridax import tasks as tasks_lib
+
+    tasks_lib.get(args.task)  # unknown names fail here
+    seeds, steps = _int_arg("--seeds", args.seeds), _int_arg("--steps", args.steps)
+    chunk_seeds, devices = _int_arg("--chunk-seeds", args.chunk_seeds), _int_arg("--devices", args.devices)
+    grid = _grid_arg(args.grid)
+    explicit = [args.coordinator, args.num_processes, args.process_id]
+    if any(v is not None for v in explicit):
+        if any(v is None for v in explicit):
+            raise UsageError("--coordinator, --num-processes and --process-id go together")
+        import jax
+
+        n = _int_arg("--num-processes", args.num_processes)
+        pid = _int_arg("--process-id", args.process_id, lo=0)
+        if pid >= n:
+            raise UsageError(f"--process-id: must be below --num-processes ({n}), got {pid}")
+        jax.distributed.initialize(coordinator_address=args.coordinator, num_processes=n, process_id=pid)
+    elif args.distributed:
+        import jax
+
+        jax.distributed.initialize()
+    try:
+        result = sweep_lib.sweep(args.task, seeds, steps, grid=grid, out=args.out, chunk_seeds=chunk_seeds,
+                                 progress=not args.no_progress, devices=devices, repair=args.repair)
+    except KeyboardInterrupt:
+        print(f"ridax sweep: interrupted; the chunks stored in {args.out} are kept: rerun the same command to "
+              f"resume", file=sys.stderr)
+        return 130
+    import jax
+
+    if jax.process_index() != 0:
+        return 0
+    from ridax.stats import mean_ci
+
+    totals = result.totals()
+    print(f"ridax sweep {args.task}: {seeds} seeds x {steps} steps x {len(result.points)} grid point(s) "
+          f"in {result.directory}")
+    print(f"{'grid point':<48} collisions/100 steps [95% CI]")
+    for point, total in zip(result.points, totals):
+        mean, lo, hi = mean_ci(total.astype(np.float64) * 100.0 / steps)
+        label = ", ".join(f"{k}={v}" for k, v in point.items()) or "(defaults)"
+        print(f"{label:<48} {mean:7.2f} [{lo:7.2f}, {hi:7.2f}]")
+    return 0
+
+
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     try:
-        return {"run": cmd_run, "compare": cmd_compare}[args.command](args)
+        return {"run": cmd_run, "compare": cmd_compare, "sweep": cmd_sweep}[args.command](args)
     except ValueError as error:  # configuration and input errors, raised before compiling
         print(f"ridax: error: {error}", file=sys.stderr)
         return 2

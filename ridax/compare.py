@@ -133,7 +133,7 @@ def _summary(a: np.ndarray, reps: int, seed: int, label: str, m: int) -> dict:
     s_mean, s_iqm = _seed(seed, 0, m, label, "mean"), _seed(seed, 0, m, label, "iqm")
     mean, lo, hi = stats.mean_ci(a)
     _, blo, bhi = stats.bootstrap_ci(a, np.mean, reps=reps, seed=s_mean)
-    q, qlo, qhi = stats.bootstrap_ci(a, np.median, reps=reps, seed=s_iqm)
+    q, qlo, qhi = stats.bootstrap_ci(a, stats.iqm, reps=reps, seed=s_iqm)
     return {
         "n": int(a.size), "mean": float(mean), "mean_ci": [float(lo), float(hi)],
         "mean_boot_ci": [blo, bhi], "iqm": q, "iqm_boot_ci": [qlo, qhi],
@@ -418,29 +418,6 @@ def _format_value(v) -> str:
     return str(v)
 
 
-def _grid_points(config: dict, where: str) -> list[dict]:
-    """The sweep's grid points, in grid-axis order, from its manifest config."""
-    for key in ("grid_points", "points"):
-        pts = config.get(key)
-        if pts is not None:
-            if not isinstance(pts, list) or not all(isinstance(p, dict) for p in pts):
-                raise ValueError(f"{where}: manifest config {key!r} must be a list of name -> value dicts")
-            return pts
-    grid = config.get("grid")
-    if isinstance(grid, list) and all(isinstance(p, dict) for p in grid):
-        return grid
-    if isinstance(grid, dict):  # name -> values, one value per grid point (zipped)
-        lengths = {len(v) if isinstance(v, list) else -1 for v in grid.values()}
-        if len(lengths) != 1 or -1 in lengths:
-            raise ValueError(f"{where}: manifest config 'grid' must map each name to a list of values, one "
-                             "per grid point")
-        n = lengths.pop()
-        return [{k: grid[k][i] for k in grid} for i in range(n)]
-    if grid is None:
-        return [{}]
-    raise ValueError(f"{where}: manifest config 'grid' is neither a list of points nor a name -> values dict")
-
-
 def sweeps_bin_steps(dirs) -> int:
     """Steps per bin of the sweeps in ``dirs``: the manifest config's ``bin_steps`` (10, the
     engine's default, where absent); ValueError if the sweeps disagree."""
@@ -458,67 +435,35 @@ def sweeps_bin_steps(dirs) -> int:
 
 
 def variants_from_sweeps(dirs) -> dict[str, np.ndarray]:
-    """Read sweep directories (:class:`ridax.store.SweepStore`) into variants.
+    """Read :func:`ridax.sweep.sweep` directories into variants, one per grid point.
 
-    Each chunk holds ``seeds`` ``[n]`` and ``collisions_per_bin`` ``[G, n, B]`` (grid axis
-    first; ``[n, B]`` is read as one grid point); chunks are joined along the seed axis. The
-    manifest config names the ``task`` and the grid points (``grid_points``, or ``grid`` as a
-    list of points or a name -> values dict); grid point ``g`` becomes the variant
-    ``task[name=value,...]`` (just ``task`` for a sweep without a grid). Missing, incomplete or
-    corrupted sweeps, mismatched shapes and repeated labels raise ValueError
-    (:class:`ridax.store.StoreError` is one).
+    Uses :func:`ridax.sweep.open_sweep` and its ``load(["collisions_per_bin"])``, which
+    verifies every chunk and places each chunk's block (its ``points`` x ``seeds``) into the
+    ``[G, S, B]`` array, grid axis first. Grid point ``g`` (``result.points[g]``, the cartesian
+    product of the manifest's ``grid``) becomes the variant ``task[name=value,...]``, just
+    ``task`` for a sweep without a grid. Missing, incomplete, corrupted or foreign directories
+    and repeated labels raise ValueError (:class:`ridax.store.StoreError` is one).
     """
-    from ridax.store import SweepStore
+    from ridax.sweep import open_sweep
 
     if isinstance(dirs, (str, Path)):
         dirs = [dirs]
     out: dict[str, np.ndarray] = {}
     for d in dirs:
-        store = SweepStore.open(d)
-        where = f"sweep {store.directory}"
-        missing = store.missing()
-        if missing:
-            raise ValueError(f"{where} is incomplete: {len(missing)} of {store.n_chunks} chunks missing")
-        config = store.config
-        task = config.get("task") or config.get("name")
-        if isinstance(task, dict):
-            task = task.get("name")
-        if not isinstance(task, str) or not task:
-            raise ValueError(f"{where}: manifest config names no task")
-        points = _grid_points(config, where)
-        parts, seeds = [], []
-        for i in range(store.n_chunks):
-            chunk = store.read_chunk(i)
-            if "collisions_per_bin" not in chunk:
-                raise ValueError(f"{where}: chunk {i} holds no collisions_per_bin (arrays: {sorted(chunk)})")
-            c = chunk["collisions_per_bin"]
-            if c.ndim == 2:
-                c = c[None]
-            if c.ndim != 3:
-                raise ValueError(f"{where}: chunk {i} collisions_per_bin has shape {c.shape}, expected [G, n, B]")
-            if "seeds" in chunk and np.asarray(chunk["seeds"]).shape != (c.shape[1],):
-                raise ValueError(f"{where}: chunk {i} has {np.size(chunk['seeds'])} seeds but collisions_per_bin "
-                                 f"of shape {c.shape}")
-            if parts and c.shape[::2] != parts[0].shape[::2]:
-                raise ValueError(f"{where}: chunk {i} collisions_per_bin has shape {c.shape}, chunk 0 "
-                                 f"{parts[0].shape}")
-            parts.append(c)
-            if "seeds" in chunk:
-                seeds.append(np.asarray(chunk["seeds"]))
-        if not parts:
-            raise ValueError(f"{where} holds no chunks")
-        cpb = np.concatenate(parts, axis=1)  # [G, sum n, B]
-        if seeds:
-            s = np.concatenate(seeds)
-            if np.unique(s).size != s.size:
-                raise ValueError(f"{where}: a seed appears in more than one chunk")
-        if cpb.shape[0] != len(points):
-            raise ValueError(f"{where}: collisions_per_bin has {cpb.shape[0]} grid points but the manifest "
-                             f"lists {len(points)}")
-        for g, point in enumerate(points):
+        result = open_sweep(d)
+        counts = result.load(["collisions_per_bin"])["collisions_per_bin"]
+        if counts.ndim != 3 or counts.shape[0] != len(result.points):
+            raise ValueError(f"sweep {d}: collisions_per_bin has shape {counts.shape}, expected "
+                             f"[{len(result.points)} grid points, seeds, bins]")
+        task = result.task
+        if not task:
+            vehicle = result.record.get("vehicle")
+            task = vehicle.get("name") if isinstance(vehicle, dict) else None
+            task = task or Path(d).name
+        for g, point in enumerate(result.points):
             label = task if not point else task + "[" + ",".join(
                 f"{k}={_format_value(v)}" for k, v in point.items()) + "]"
             if label in out:
-                raise ValueError(f"{where}: variant {label!r} appears twice")
-            out[label] = cpb[g]
+                raise ValueError(f"sweep {d}: variant {label!r} appears twice (in an earlier sweep)")
+            out[label] = np.asarray(counts[g], dtype=np.int64)
     return out

@@ -223,6 +223,7 @@ class StepRecord:
     winner: jnp.ndarray  # int8 [], 0 the DA, k RI_k
     reinforcement: jnp.ndarray  # float32 []
     pose: jnp.ndarray  # int8 [3], (row, col, heading) after the step
+    overrode: jnp.ndarray  # bool [], the winner's action differs from the DA's
 
 
 @struct.dataclass
@@ -231,6 +232,7 @@ class BinRecord:
     control: jnp.ndarray  # int32 [p + 1], steps each component controlled
     positive: jnp.ndarray  # int32 [], steps with R > 0
     negative: jnp.ndarray  # int32 [], steps with R < 0
+    overrides: jnp.ndarray  # int32 [p + 1], steps each RI changed the DA's action (its "activations")
 
 
 @struct.dataclass
@@ -242,6 +244,9 @@ class Result:
       shorter when steps is not a multiple of bin_steps).
     control_per_bin: int32 [S, B, p + 1], steps controlled by the DA (0) and each RI.
     positive_per_bin, negative_per_bin: int32 [S, B], steps with R > 0, R < 0.
+    overrides_per_bin: int32 [S, B, p + 1], steps each RI changed the DA's action (the
+      thesis's RI "activations", figs. 7-12, 7-14; index 0 stays 0). After the last leg of a
+      legs protocol a stopped vehicle counts for no component.
     collisions: bool [S, T], winner: int8 [S, T], reinforcement: float32 [S, T] and
       poses: int8 [S, T + 1, 3] (start pose first), with record="full"; None with "bins".
     steps_to_light, leg_collisions: int32 [S, n_legs] with a legs protocol (task 2): steps
@@ -255,6 +260,7 @@ class Result:
     control_per_bin: jnp.ndarray
     positive_per_bin: jnp.ndarray
     negative_per_bin: jnp.ndarray
+    overrides_per_bin: jnp.ndarray
     final: VehicleState
     steps_to_light: Any = None
     leg_collisions: Any = None
@@ -306,11 +312,10 @@ def make_vehicle(config: VehicleConfig):
             senses["light_intensity"] = light_intensity[row, col, heading]
         return senses
 
-    def init(seed, params: Params, learner_state=None) -> VehicleState:
+    def init(seed, params: Params, learner_state=None, reflex_states=None) -> VehicleState:
         seed = jnp.asarray(seed, jnp.uint32)
         if learner_state is None:
-            u_init = rng.uniform(generator, seed, 0, rng.STREAM_INIT, (learner.n_init(n_inputs),))
-            learner_state = learner.init(params.learner, n_inputs, u_init)
+            learner_state = init_learner(config, seed, params.learner)
         if config.start is None:
             u = rng.uniform(generator, seed, 0, rng.STREAM_START, (1,))[0]
             index = jnp.minimum((u * free_poses.shape[0]).astype(jnp.int32), free_poses.shape[0] - 1)
@@ -319,7 +324,9 @@ def make_vehicle(config: VehicleConfig):
             row, col, heading = (jnp.int32(v) for v in config.start)
         return VehicleState(
             seed=seed, t=jnp.int32(0), row=row, col=col, heading=heading, learner=learner_state,
-            reflexes=tuple(r.init() for r in reflexes), reinforcement=jnp.float32(0.0),
+            reflexes=tuple(reflex_states[k] if reflex_states and k in reflex_states else r.init()
+                           for k, r in enumerate(reflexes)),
+            reinforcement=jnp.float32(0.0),
             teacher=jnp.int32(-1), critics=tuple(r.init() for r in critics),
             leg=jnp.int32(0), leg_t=jnp.int32(0),
             steps_to_goal=jnp.full((n_legs,), config.leg_steps, jnp.int32),
@@ -406,13 +413,14 @@ def make_vehicle(config: VehicleConfig):
         )
         record = StepRecord(
             collided=collided, winner=winner.astype(jnp.int8), reinforcement=reinforcement,
-            pose=jnp.stack([row, col, heading]).astype(jnp.int8),
+            pose=jnp.stack([row, col, heading]).astype(jnp.int8), overrode=action != da_action,
         )
         if n_legs:  # after the last leg the vehicle stops: nothing moves, learns or counts
             running = state.leg < n_legs
             new_state = jax.tree.map(lambda new, old: jnp.where(running, new, old), new_state, state)
             new_state = new_state.replace(t=t1)
-            record = record.replace(collided=record.collided & running,
+            record = record.replace(collided=record.collided & running, overrode=record.overrode & running,
+                                    winner=jnp.where(running, record.winner, -1).astype(jnp.int8),
                                     reinforcement=jnp.where(running, record.reinforcement, 0.0))
         return new_state, record
 
@@ -426,15 +434,24 @@ def _bin_record(records: StepRecord, n_components: int) -> BinRecord:
         control=(records.winner[:, None] == jnp.arange(n_components, dtype=jnp.int8)).sum(0, dtype=jnp.int32),
         positive=(records.reinforcement > 0).sum(0, dtype=jnp.int32),
         negative=(records.reinforcement < 0).sum(0, dtype=jnp.int32),
+        overrides=((records.winner[:, None] == jnp.arange(n_components, dtype=jnp.int8)) & records.overrode[:, None]
+                   ).sum(0, dtype=jnp.int32),
     )
 
 
-def _pretrained_learner(config: VehicleConfig, seed, learner_state):
-    """Run `config.pretrain` phases in order, each carrying the DA's state to the next."""
-    for phase_config, phase_steps in config.pretrain:
+def _pretrained_learner(phases, seed, learner_state):
+    """Run (config, steps) phases in order, each carrying the DA's state to the next."""
+    for phase_config, phase_steps in phases:
         phase = make_run_one(phase_config, phase_steps, "bins")
         learner_state = phase(seed, phase_config.params(), learner_state).final.learner
     return learner_state
+
+
+def init_learner(config: VehicleConfig, seed, learner_params):
+    """A fresh DA state for `config` and one seed (weights from the seed's init stream)."""
+    u_init = rng.uniform(config.rng, jnp.asarray(seed, jnp.uint32), 0, rng.STREAM_INIT,
+                         (config.learner.n_init(config.n_inputs),))
+    return config.learner.init(learner_params, config.n_inputs, u_init)
 
 
 def make_run_one(config: VehicleConfig, steps: int, record: str = "full"):
@@ -456,10 +473,15 @@ def make_run_one(config: VehicleConfig, steps: int, record: str = "full"):
     def run_one(seed, params: Params, learner_state=None) -> Result:
         if config.pretrain:
             if learner_state is None:
-                fresh = init(seed, params)
-                learner_state = fresh.learner
-            learner_state = _pretrained_learner(config, seed, learner_state)
-        state = init(seed, params, learner_state)
+                learner_state = init_learner(config, seed, params.learner)
+            learner_state = _pretrained_learner(config.pretrain, seed, learner_state)
+        teachers = {}
+        for k, reflex in enumerate(config.ranked_reflexes):
+            trained_on = getattr(reflex, "trained_on", ())
+            if trained_on:  # a trained DA as RI: train it here, from its own fresh DA
+                first = trained_on[0][0]
+                teachers[k] = _pretrained_learner(trained_on, seed, init_learner(first, seed, first.params().learner))
+        state = init(seed, params, learner_state, teachers)
         start_pose = jnp.stack([state.row, state.col, state.heading]).astype(jnp.int8)
         pieces = []
         if n_full:
@@ -482,7 +504,8 @@ def make_run_one(config: VehicleConfig, steps: int, record: str = "full"):
             full.update(steps_to_light=state.steps_to_goal, leg_collisions=state.leg_collisions)
         return Result(
             seeds=state.seed, collisions_per_bin=bins.collisions, control_per_bin=bins.control,
-            positive_per_bin=bins.positive, negative_per_bin=bins.negative, final=state, **full,
+            positive_per_bin=bins.positive, negative_per_bin=bins.negative, overrides_per_bin=bins.overrides,
+            final=state, **full,
         )
 
     return run_one

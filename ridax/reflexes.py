@@ -147,3 +147,164 @@ def from_function(name: str, rank: int, fn: Callable, n_noise: int = 0, **numeri
     for key, value in numeric.items():
         _validate.number(f"reflex {name}.{key}", value)
     return FunctionReflex(name=name, rank=rank, fn=fn, n_noise=n_noise, numeric=tuple(sorted(numeric.items())))
+
+
+_LF, _RF = ACTIONS.index("LF"), ACTIONS.index("RF")
+_TURN_SIGN = jnp.asarray([-1, -1, 0, 1, 1], jnp.int32)  # L, LF turn left; RF, R turn right
+
+
+@struct.dataclass
+class LightParams:
+    detect: jnp.ndarray  # float32 [], a peripheral sensor detects light above this intensity
+    reward: jnp.ndarray  # float32 [], R when the DA already moved the right way
+    punishment: jnp.ndarray  # float32 [], R when the RI had to move it
+
+
+def _peripheral_side(senses, detect):
+    """(seen, side): whether L0 or L4 detects light, and -1 for L0 (left), +1 for L4."""
+    light = senses["light_intensity"]
+    left, right = light[0] > detect, light[-1] > detect
+    side = jnp.where(left & (~right | (light[0] >= light[-1])), -1, 1)
+    return left | right, side
+
+
+@dataclasses.dataclass(frozen=True)
+class LightSeekingReflex:
+    """The light-seeking RI of vehicle 2 (7.5.1, App. D).
+
+    When a peripheral light sensor (L0 or L4) detects light it jogs the vehicle one heading
+    unit toward it (LF or RF). If the DA was already turning that way the RI changes nothing
+    on the actuators and sends ``reward`` (+1); otherwise it jogs the vehicle and sends
+    ``punishment`` (-1). App. D's 2-step buffer holds the signal until the learner uses it;
+    here the engine delivers every reinforcement at the next step, which is that buffer.
+    """
+
+    rank: int = 1
+    detect: float = 0.0
+    reward: float = 1.0
+    punishment: float = -1.0
+    name: str = "light"
+    n_noise = 0
+    needs_light = True
+    direction = 1  # +1 seek, -1 avoid
+
+    def __post_init__(self):
+        _validate.integer(f"reflex {self.name}.rank", self.rank, lo=1)
+        _validate.number(f"reflex {self.name}.detect", self.detect, 0.0, 1.0)
+        _validate.number(f"reflex {self.name}.reward", self.reward, -1e6, 1e6)
+        _validate.number(f"reflex {self.name}.punishment", self.punishment, -1e6, 1e6)
+
+    def params(self) -> LightParams:
+        return LightParams(detect=jnp.float32(self.detect), reward=jnp.float32(self.reward),
+                           punishment=jnp.float32(self.punishment))
+
+    def init(self):
+        return _Empty()
+
+    def propose(self, params: LightParams, state, senses, da_action, u):
+        seen, side = _peripheral_side(senses, params.detect)
+        want = side * self.direction
+        already = _TURN_SIGN[da_action] == want
+        jog = jnp.where(want < 0, _LF, _RF).astype(jnp.int32)
+        proposal = Proposal(
+            active=seen,
+            action=jnp.where(already, da_action, jog).astype(jnp.int32),
+            reinforcement=jnp.where(already, params.reward, params.punishment).astype(jnp.float32),
+            preempts=seen & ~already,
+        )
+        return proposal, state
+
+
+@struct.dataclass
+class AvoidState:
+    history: jnp.ndarray  # float32 [2], total light intensity 2 steps and 1 step ago
+    steps: jnp.ndarray  # int32 [], steps seen so far (the first two have no history)
+
+
+@dataclasses.dataclass(frozen=True)
+class LightAvoidingReflex:
+    """The light-avoiding RI of vehicle 3 (7.6.2, App. D).
+
+    Jogs the vehicle away from light detected by L0 or L4 unless the DA is already turning
+    away. Its reinforcement is measured over 2 time steps: ``reward`` (+1) if the light
+    reading (the ring's total intensity) fell, ``punishment`` (-1) if it rose, nothing if it
+    did not change.
+    """
+
+    rank: int = 1
+    detect: float = 0.0
+    reward: float = 1.0
+    punishment: float = -1.0
+    name: str = "light-avoid"
+    n_noise = 0
+    needs_light = True
+
+    __post_init__ = LightSeekingReflex.__post_init__
+    params = LightSeekingReflex.params
+
+    def init(self) -> AvoidState:
+        return AvoidState(history=jnp.zeros(2, jnp.float32), steps=jnp.int32(0))
+
+    def propose(self, params: LightParams, state: AvoidState, senses, da_action, u):
+        seen, side = _peripheral_side(senses, params.detect)
+        already = _TURN_SIGN[da_action] == -side
+        jog = jnp.where(side > 0, _LF, _RF).astype(jnp.int32)
+        total = senses["light_intensity"].sum()
+        change = jnp.where(state.steps >= 2, total - state.history[0], 0.0)
+        reinforcement = jnp.where(change < 0, params.reward, jnp.where(change > 0, params.punishment, 0.0))
+        jogging = seen & ~already
+        proposal = Proposal(
+            active=jogging | (change != 0),
+            action=jnp.where(jogging, jog, da_action).astype(jnp.int32),
+            reinforcement=reinforcement.astype(jnp.float32),
+            preempts=jogging,
+        )
+        new_state = AvoidState(history=jnp.stack([state.history[1], total]), steps=state.steps + 1)
+        return proposal, new_state
+
+
+@dataclasses.dataclass(frozen=True)
+class PolicyReflex:
+    """A trained DA acting as an RI (7.7.2, vehicle 4): see :func:`from_policy`."""
+
+    learner: Any
+    inputs: tuple[str, ...]
+    trained_on: tuple
+    rank: int = 1
+    punishment: float = -1.0
+    name: str = "teacher"
+    n_noise = 0
+
+    def __post_init__(self):
+        _validate.integer(f"reflex {self.name}.rank", self.rank, lo=1)
+        _validate.number(f"reflex {self.name}.punishment", self.punishment, -1e6, 1e6)
+        if not self.trained_on:
+            raise ValueError(f"reflex {self.name}.trained_on: give the (config, steps) phases that train it")
+
+    def params(self):
+        return {"punishment": jnp.float32(self.punishment)}
+
+    def init(self):
+        raise ValueError(f"reflex {self.name}: its state is the trained DA's, made by the engine")
+
+    def propose(self, params, state, senses, da_action, u):
+        action = self.learner.act(state, jnp.concatenate([senses[name] for name in self.inputs]))
+        differs = action != da_action
+        return Proposal(active=differs, action=action,
+                        reinforcement=jnp.where(differs, params["punishment"], 0.0).astype(jnp.float32),
+                        preempts=differs), state
+
+
+def from_policy(trained_on, learner=None, inputs=("sonar",), rank: int = 1, punishment: float = -1.0,
+                name: str = "teacher") -> PolicyReflex:
+    """A DA trained on `trained_on` ((config, steps), ...), wrapped as an RI (7.7.2).
+
+    The engine trains it per seed inside the same compiled program, then it acts greedily (no
+    noise, no learning) on its own ``inputs``. When the apprentice's action differs it takes
+    control and sends ``punishment`` and, through the engine's ``teacher`` signal, the action
+    it took: the supervised target of App. D's comparator.
+    """
+    trained_on = tuple(trained_on)
+    learner = learner if learner is not None else trained_on[0][0].learner
+    return PolicyReflex(learner=learner, inputs=tuple(inputs), trained_on=trained_on, rank=rank,
+                        punishment=punishment, name=name)

@@ -111,7 +111,6 @@ def _param_table(config) -> dict[str, dict]:
     for index, (path, leaf) in enumerate(leaves):
         keys = [_key_name(k) for k in path]
         head = keys[0]
-        value = getattr(config.params(), head, None) if False else None  # noqa: F841 (clarity)
         if isinstance(getattr(config, head, None), tuple) and len(keys) >= 2 and keys[1].isdigit():
             component = _components(config, head)[int(keys[1])]
             name = ".".join([component.name] + keys[2:])
@@ -349,11 +348,17 @@ def _shapes(config, steps: int) -> tuple[dict, int]:
     return shapes, nbytes
 
 
-def auto_chunking(n_seeds: int, n_points: int, bytes_per_arena: int) -> tuple[int, int]:
+def auto_chunking(n_seeds: int, n_points: int, bytes_per_arena: int,
+                  chunk_seeds: int | None = None) -> tuple[int, int]:
     """(chunk_seeds, chunk_points) from the sizes alone (not from the free memory, so a
     rerun on any machine picks the same chunks): about TARGET_ARENAS arenas per chunk,
-    within CHUNK_MEMORY, seeds in multiples of SEED_ALIGN, chunks of equal size."""
+    within CHUNK_MEMORY, seeds in multiples of SEED_ALIGN, chunks of equal size. With
+    `chunk_seeds` given, only the grid points per chunk are chosen (all, if they fit)."""
     per_arena = max(1, WORKING_FACTOR * bytes_per_arena)
+    if chunk_seeds is not None:
+        chunk_seeds = min(chunk_seeds, n_seeds)
+        fit = max(1, CHUNK_MEMORY // (2 * per_arena * chunk_seeds))
+        return chunk_seeds, n_points if n_points <= fit else math.ceil(n_points / math.ceil(n_points / fit))
     max_arenas = max(SEED_ALIGN, min(TARGET_ARENAS, CHUNK_MEMORY // (2 * per_arena)))
     if n_points * SEED_ALIGN <= max_arenas:
         chunk_points = n_points
@@ -439,8 +444,20 @@ class SweepResult:
         return out
 
     def totals(self) -> np.ndarray:
-        """int32 [G, S]: collisions per seed over the whole run, read chunk by chunk."""
-        return self.load(["collisions_per_bin"])["collisions_per_bin"].sum(-1, dtype=np.int32)
+        """int32 [G, S]: collisions per seed over the whole run, summed chunk by chunk (memory
+        O(G x S), not O(G x S x B))."""
+        from ridax.store import StoreError
+
+        store = self.store
+        if store.missing():
+            raise StoreError(f"sweep {self.directory} is incomplete; rerun the sweep to complete it")
+        layout = self.record["chunks"]
+        out = np.zeros((len(self.points), len(self.seeds)), np.int32)
+        for i in range(store.n_chunks):
+            chunk = store.read_chunk(i)
+            s0 = (i % layout["n_seed_chunks"]) * layout["chunk_seeds"]
+            out[chunk["points"], s0:s0 + len(chunk["seeds"])] = chunk["collisions_per_bin"].sum(-1, dtype=np.int32)
+        return out
 
 
 def _result_from_record(directory: Path, record: dict) -> SweepResult:
@@ -454,7 +471,7 @@ def _result_from_record(directory: Path, record: dict) -> SweepResult:
         seeds = _read_seeds(directory, seeds_info)
     if hashlib.sha256(np.ascontiguousarray(seeds, "<u4").tobytes()).hexdigest() != seeds_info["sha256"]:
         raise StoreError(f"the seeds of {directory} do not match the manifest's checksum")
-    grid = {k: list(v) for k, v in record["grid"].items()}
+    grid = {name: list(values) for name, values in record["grid"]}
     return SweepResult(directory=Path(directory), task=record.get("task"), steps=int(record["steps"]),
                        seeds=seeds, grid=grid, points=grid_points(grid), record=record)
 
@@ -528,7 +545,7 @@ def _resolve_devices(devices):
     return devices
 
 
-def _stored_chunking(out: Path, record: dict):
+def _stored_chunking(out: Path):
     """(chunk_seeds, chunk_points) of the sweep already in `out`, if it is this sweep up to its
     chunking (so a rerun without --chunk-seeds resumes whatever chunking the first run chose)."""
     from ridax.store import StoreError, SweepStore
@@ -561,7 +578,8 @@ def _record(task_name, config, steps, seed_info, grid, layout, shapes) -> dict:
     return {
         "kind": SWEEP_KIND, "format": SWEEP_FORMAT, "task": task_name, "vehicle": _describe(config),
         "steps": int(steps), "record": "bins", "bin_steps": int(config.bin_steps),
-        "components": list(config.components), "seeds": seed_info, "grid": grid,
+        "components": list(config.components), "seeds": seed_info,
+        "grid": [[name, list(values)] for name, values in grid.items()],  # a list: JSON keeps its order
         "n_points": len(grid_points(grid)), "chunks": layout, "arrays": arrays,
     }
 
@@ -625,7 +643,7 @@ def sweep(task, seeds, steps: int, grid: Mapping[str, Sequence] | None = None, o
     """
     from ridax import _validate
     from ridax.engine import seeds_array
-    from ridax.store import CorruptChunkError, StoreError, SweepStore
+    from ridax.store import StoreError, SweepStore
 
     # -- validate everything in plain Python, before compiling or writing
     task_name, config = _resolve_config(task)
@@ -646,15 +664,8 @@ def sweep(task, seeds, steps: int, grid: Mapping[str, Sequence] | None = None, o
     shapes, bytes_per_arena = _shapes(config, steps)
     seed_info = _seed_description(seed_array)
     n_seeds, n_points = len(seed_array), len(points)
-    auto_seeds, chunk_points = auto_chunking(n_seeds, n_points, bytes_per_arena)
-    if chunk_seeds is None:
-        stored = _stored_chunking(out, _record(task_name, config, steps, seed_info, grid,
-                                               _layout(n_seeds, n_points, auto_seeds, chunk_points), shapes))
-        chunk_seeds, chunk_points = stored if stored else (auto_seeds, chunk_points)
-    else:
-        chunk_seeds = min(chunk_seeds, n_seeds)
-        chunk_points = n_points if chunk_points == n_points else min(
-            chunk_points, max(1, (TARGET_ARENAS * 4) // chunk_seeds))
+    stored = _stored_chunking(out) if chunk_seeds is None else None
+    chunk_seeds, chunk_points = stored or auto_chunking(n_seeds, n_points, bytes_per_arena, chunk_seeds)
     chunk_seeds, chunk_points = min(chunk_seeds, n_seeds), min(max(1, chunk_points), n_points)
     layout = _layout(n_seeds, n_points, chunk_seeds, chunk_points)
     record = _record(task_name, config, steps, seed_info, grid, layout, shapes)
@@ -723,7 +734,7 @@ def _open_distributed(out, record, layout, seed_array, seed_info, repair, proces
     """Process 0 creates/checks the store; every process learns the missing chunks from it."""
     from jax.experimental import multihost_utils
 
-    from ridax.store import StoreError, SweepStore
+    from ridax.store import StoreError, SweepStore, config_hash
 
     n_chunks = layout["n_chunks"]
     status, message, todo_mask = 0, "", np.zeros(n_chunks, np.int32)
@@ -744,7 +755,7 @@ def _open_distributed(out, record, layout, seed_array, seed_info, repair, proces
         raise StoreError(f"process 0 refused the sweep directory {out}; see its error message")
     try:
         store = SweepStore.open(out) if process != 0 else store
-        ok = store.config_hash == SweepStore.create_or_open.__globals__["config_hash"](record)
+        ok = store.config_hash == config_hash(record)
         message = "" if ok else f"{out} as seen by process {process} holds another sweep (a shared filesystem is needed)"
     except StoreError as error:
         ok, message = False, f"process {process}: {error} (a shared filesystem is needed)"

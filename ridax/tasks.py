@@ -9,8 +9,9 @@ from __future__ import annotations
 from ridax import arena as arena_lib
 from ridax.engine import VehicleConfig
 from ridax.learners.base import Forward
+from ridax.learners.perceptron import Perceptron
 from ridax.learners.rrnn import RRNN
-from ridax.reflexes import CollisionReflex
+from ridax.reflexes import CollisionReflex, LightAvoidingReflex, LightSeekingReflex, from_policy
 
 #: Published results (7.3.3, 7.4.3): collisions in 100 steps, one trial each.
 THESIS_COLLISIONS_PER_100 = {"task0": 37, "task1": 11, "task1-da-only": 64}
@@ -43,11 +44,101 @@ def task1(ri: bool = True, arena: arena_lib.Arena | None = None, learner: RRNN |
     )
 
 
+#: Table 7-1: the five successive starts of task 2, and the steps each leg took to find the light.
+TABLE_7_1_STARTS = ((3, 2, 7), (2, 7, 2), (8, 6, 4), (3, 8, 3), (0, 9, 7))
+TABLE_7_1 = {
+    "RIDA": {"steps": (10, 212, 34, 90, 65), "collisions": (0, 57, 1, 3, 2)},
+    "no-RI": {"steps": (22, 198, 76, 379, 97), "collisions": (7, 60, 8, 15, 5)},
+}
+#: Task 2's step cap per leg (the thesis's longest leg took 379 steps).
+LEG_STEPS = 400
+
+
+def task2(ri: bool = True, arena: arena_lib.Arena | None = None, learner: RRNN | None = None,
+          leg_steps: int = LEG_STEPS, goal_radius: int = 0) -> VehicleConfig:
+    """Task 2 (7.5): avoid collisions and find the light, over Table 7-1's five legs.
+
+    The task-1 DA gets the light ring as well as the sonar (30 inputs); the light-seeking RI
+    (rank 1) is outranked by the collision RI (rank 2). A leg ends on the light's cell (within
+    ``goal_radius``) or after ``leg_steps``. ``ri=False``: the same DA with no RI; it is
+    reinforced as the light RI would have reinforced it (a critic) but nothing overrides it.
+    Run it for ``5 * leg_steps`` steps so that every leg can finish.
+    """
+    base = dict(
+        arena=arena or arena_lib.thesis(), learner=learner or RRNN(), da_inputs=("sonar", "light"),
+        legs=TABLE_7_1_STARTS, leg_steps=leg_steps, goal_radius=goal_radius,
+    )
+    if ri:
+        return VehicleConfig(name="task2", reflexes=(LightSeekingReflex(rank=1), CollisionReflex(rank=2)), **base)
+    return VehicleConfig(name="task2-no-ri", critics=(LightSeekingReflex(rank=1),), **base)
+
+
+#: Task 3 starts from a DA trained this many steps on task 2 (7.6.2).
+TASK3_PRETRAIN_STEPS = 200
+
+
+def task3(ri: bool = True, arena: arena_lib.Arena | None = None, learner: RRNN | None = None,
+          start=(3, 2, 7), pretrain_steps: int = TASK3_PRETRAIN_STEPS) -> VehicleConfig:
+    """Task 3 (7.6): avoid the light and avoid collisions, starting from a task-2 DA.
+
+    Each seed's DA is first trained ``pretrain_steps`` steps on task 2 (RIDA), inside the same
+    compiled program. ``ri=True``: the light-avoiding RI (rank 1) under the collision RI;
+    ``ri=False``: the simple-reinforcement vehicle, reinforced by the light-avoiding policy
+    (a critic) with nothing overriding it.
+    """
+    arena = arena or arena_lib.thesis()
+    learner = learner or RRNN()
+    pretrain = ((task2(arena=arena, learner=learner), pretrain_steps),)
+    base = dict(arena=arena, learner=learner, da_inputs=("sonar", "light"), start=start, pretrain=pretrain)
+    if ri:
+        return VehicleConfig(name="task3", reflexes=(LightAvoidingReflex(rank=1), CollisionReflex(rank=2)), **base)
+    return VehicleConfig(name="task3-no-ri", critics=(LightAvoidingReflex(rank=1),), **base)
+
+
+#: Task 4 (7.7): the instructor's training, the apprentice's training and performance phases.
+TASK4_TEACHER_STEPS = 500
+TASK4_TRAINING_STEPS = 200
+TASK4_PERFORMANCE_STEPS = 100
+
+
+def task4_training(arena: arena_lib.Arena | None = None, teacher_steps: int = TASK4_TEACHER_STEPS,
+                   taught: bool = True) -> VehicleConfig:
+    """Task 4's training phase (7.7.2): a perceptron DA on the 5 binary "near" sonar inputs,
+    taught by an RRNN trained ``teacher_steps`` steps on task 1 and acting as an RI (rank 1),
+    backed by the collision RI (rank 2). ``taught=False``: the perceptron alone, for comparison.
+    """
+    arena = arena or arena_lib.thesis()
+    teacher = from_policy(((task1(arena=arena), teacher_steps),), inputs=("sonar",), rank=1)
+    return VehicleConfig(
+        name="task4-training" if taught else "task4-untaught", arena=arena, learner=Perceptron(),
+        da_inputs=("sonar_near",), reflexes=(teacher, CollisionReflex(rank=2)) if taught else (),
+        start=THESIS_START,
+    )
+
+
+def task4(arena: arena_lib.Arena | None = None, training_steps: int = TASK4_TRAINING_STEPS,
+          teacher_steps: int = TASK4_TEACHER_STEPS, taught: bool = True) -> VehicleConfig:
+    """Task 4's performance phase (7.7.3): the perceptron alone, no RI, after ``training_steps``
+    of training (:func:`task4_training`) inside the same compiled program. ``taught=False``:
+    a perceptron that had no teacher."""
+    training = task4_training(arena, teacher_steps, taught=taught)
+    return VehicleConfig(
+        name="task4" if taught else "task4-untaught", arena=training.arena, learner=training.learner,
+        da_inputs=training.da_inputs, start=THESIS_START, pretrain=((training, training_steps),),
+    )
+
+
 #: Named vehicles for the command line and sweeps: name -> builder of a default config.
 REGISTRY = {
     "task0": task0,
     "task1": task1,
     "task1-no-ri": lambda: task1(ri=False),
+    "task2": task2,
+    "task2-no-ri": lambda: task2(ri=False),
+    "task3": task3,
+    "task3-no-ri": lambda: task3(ri=False),
+    "task4": task4,
+    "task4-training": task4_training,
 }
 
 

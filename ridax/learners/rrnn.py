@@ -147,6 +147,12 @@ class RRNN:
             hood_max = jnp.maximum(hood_max, padded[shift: shift + self.features])
         return jnp.where(f >= hood_max, f, 0.0)
 
+    def act(self, state: RRNNState, x):
+        """The greedy action for x (no noise, no learning): a trained DA used as an RI."""
+        zero = RRNNParams(**{name: jnp.float32(0.0) for name in NUMERIC_FIELDS})
+        g = self.features_of(zero, state.v, x, jnp.full(self.features, 0.5, jnp.float32))
+        return jnp.argmax(g @ state.w).astype(jnp.int32)
+
     def step(self, params: RRNNParams, state: RRNNState, x, reinforcement, u, teacher=-1):
         """Update for the previous step, then act on x. u: [features + 5] uniforms."""
         g = self.features_of(params, state.v, x, u[: self.features])

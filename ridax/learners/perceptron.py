@@ -1,0 +1,77 @@
+"""The perceptron DA of vehicle 4 (3.3.3.1.2, 7.7, App. D), taught by the actions of an RI.
+
+    a = W^T [x, 1] + zeta,   action = argmax_j a_j
+    W <- W + eta (t - y) [x, 1]      (the delta rule, applied with ``optax.sgd``)
+
+t is one-hot on the action the winning RI took (the engine's ``teacher`` signal), y one-hot on
+the perceptron's own action; nothing is learned in a step where no RI took control (t = y).
+Updates are online, one per step, made at the next step as for every ridax learner.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax.numpy as jnp
+import optax
+from flax import struct
+
+from ridax import _validate
+from ridax.arena import N_ACTIONS
+from ridax.rng import signed
+
+
+@struct.dataclass
+class PerceptronParams:
+    rate: jnp.ndarray  # eta
+    action_noise: jnp.ndarray  # scale of zeta
+    init_scale: jnp.ndarray  # initial weights uniform in +-init_scale
+
+
+@struct.dataclass
+class PerceptronState:
+    w: jnp.ndarray  # [n + 1, 5], the last row the bias
+    last_x: jnp.ndarray  # [n + 1] input of the step awaiting its update
+    last_action: jnp.ndarray  # int32 []
+
+
+@dataclasses.dataclass(frozen=True)
+class Perceptron:
+    rate: float = 0.5
+    action_noise: float = 0.01
+    init_scale: float = 0.1
+
+    name = "perceptron"
+
+    def __post_init__(self):
+        _validate.number("learner.rate", self.rate, 0.0, 10.0)
+        _validate.number("learner.action_noise", self.action_noise, 0.0, 1e3)
+        _validate.number("learner.init_scale", self.init_scale, 0.0, 1e3)
+
+    n_noise = N_ACTIONS
+
+    def n_init(self, n_inputs: int) -> int:
+        return (n_inputs + 1) * N_ACTIONS
+
+    def params(self) -> PerceptronParams:
+        return PerceptronParams(rate=jnp.float32(self.rate), action_noise=jnp.float32(self.action_noise),
+                                init_scale=jnp.float32(self.init_scale))
+
+    def init(self, params: PerceptronParams, n_inputs: int, u_init) -> PerceptronState:
+        w = signed(u_init, params.init_scale).reshape(n_inputs + 1, N_ACTIONS)
+        return PerceptronState(w=w, last_x=jnp.zeros(n_inputs + 1, jnp.float32), last_action=jnp.int32(-1))
+
+    def act(self, state: PerceptronState, x):
+        return jnp.argmax(jnp.append(x, 1.0) @ state.w).astype(jnp.int32)
+
+    def step(self, params: PerceptronParams, state: PerceptronState, x, reinforcement, u, teacher=-1):
+        taught = (teacher >= 0) & (state.last_action >= 0)
+        target = jnp.where(taught, jnp.eye(N_ACTIONS)[jnp.maximum(teacher, 0)], 0.0)
+        own = jnp.where(taught, jnp.eye(N_ACTIONS)[jnp.maximum(state.last_action, 0)], 0.0)
+        gradient = -state.last_x[:, None] * (target - own)[None, :]  # of 0.5 |t - y|^2 in the delta rule
+        optimizer = optax.sgd(params.rate)
+        updates, _ = optimizer.update(gradient, optimizer.init(state.w))
+        w = optax.apply_updates(state.w, updates)
+        inputs = jnp.append(x, 1.0)
+        action = jnp.argmax(inputs @ w + signed(u, params.action_noise)).astype(jnp.int32)
+        return action, PerceptronState(w=w, last_x=inputs, last_action=action)

@@ -1,0 +1,155 @@
+"""The light tasks' reports (tasks 2, 3 and 4) and trained-DA checkpoints for the command line.
+
+Each report runs its vehicles over seeds, reduces them to the thesis's measures with 95 %
+confidence intervals, and returns (text lines, JSON-able summary, per-seed arrays).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax
+import numpy as np
+
+from ridax import checkpoint, engine, tasks
+from ridax.stats import bootstrap_ci, mean_ci
+
+LIGHT_TASKS = ("task2", "task3", "task4")
+
+
+def _stat(x) -> dict:
+    mean, lo, hi = mean_ci(np.asarray(x, np.float64))
+    return {"mean": float(mean), "ci95": [float(lo), float(hi)]}
+
+
+def _fmt(stat: dict) -> str:
+    lo, hi = stat["ci95"]
+    return f"{stat['mean']:7.1f} [{lo:7.1f}, {hi:7.1f}]"
+
+
+def da_metadata(config: engine.VehicleConfig) -> dict:
+    """What a DA checkpoint records: the learner and its input layout."""
+    return {"kind": "ridax-da", "learner": config.learner.name,
+            "learner_config": {k: v for k, v in dataclasses.asdict(config.learner).items()},
+            "da_inputs": list(config.da_inputs), "n_inputs": config.n_inputs}
+
+
+def save_da(path, config: engine.VehicleConfig, result: engine.Result) -> None:
+    """Save the trained DAs of a run (leading seed axis) with the seeds they belong to."""
+    metadata = dict(da_metadata(config), seeds=[int(s) for s in np.asarray(result.seeds)], task=config.name)
+    checkpoint.save(path, jax.device_get(result.final.learner), metadata)
+
+
+def load_da(path, config: engine.VehicleConfig, seeds: np.ndarray):
+    """Load trained DAs for `config` and exactly these `seeds`; ValueError names a mismatch."""
+    metadata = checkpoint.read_metadata(path)
+    expect = {k: v for k, v in da_metadata(config).items() if k != "learner_config"}
+    stored_seeds = metadata.get("seeds")
+    if stored_seeds is None or len(stored_seeds) != len(seeds):
+        raise ValueError(f"--load-da: {path} holds DAs for {len(stored_seeds or [])} seeds, this run has {len(seeds)}")
+    template = jax.tree.map(lambda s: jax.ShapeDtypeStruct((len(seeds),) + s.shape, s.dtype),
+                            engine.learner_template(config))
+    learner, _ = checkpoint.load(path, template, expect=expect)
+    if [int(s) for s in seeds] != stored_seeds:
+        raise ValueError(f"--load-da: {path} was trained on other seeds than this run's")
+    return learner
+
+
+def _run(config, seeds, steps, learner=None):
+    return engine.run(config, seeds=seeds, steps=steps, learner=learner)
+
+
+def task2_report(seeds, arena, load=None, leg_steps=tasks.LEG_STEPS):
+    vehicles = {"RIDA": tasks.task2(arena=arena, leg_steps=leg_steps),
+                "no-RI": tasks.task2(ri=False, arena=arena, leg_steps=leg_steps)}
+    steps = len(tasks.TABLE_7_1_STARTS) * leg_steps
+    results = {name: _run(cfg, seeds, steps, load(cfg) if load else None) for name, cfg in vehicles.items()}
+    lines = [f"Table 7-1: steps to find the light (cap {leg_steps}), collisions, collisions per step; "
+             f"mean [95% CI] over {len(seeds)} seeds (thesis in parentheses)"]
+    summary = {"legs": [list(s) for s in tasks.TABLE_7_1_STARTS]}
+    for name, result in results.items():
+        found, hits = np.asarray(result.steps_to_light), np.asarray(result.leg_collisions)
+        rows = []
+        lines.append(f"{name}:")
+        for leg, start in enumerate(tasks.TABLE_7_1_STARTS):
+            row = {"start": list(start), "steps": _stat(found[:, leg]), "collisions": _stat(hits[:, leg]),
+                   "collisions_per_step": _stat(hits[:, leg] / np.maximum(found[:, leg], 1)),
+                   "found": float((found[:, leg] < leg_steps).mean()),
+                   "thesis_steps": tasks.TABLE_7_1[name]["steps"][leg],
+                   "thesis_collisions": tasks.TABLE_7_1[name]["collisions"][leg]}
+            rows.append(row)
+            lines.append(f"  {str(start):<11} steps {_fmt(row['steps'])} ({row['thesis_steps']:>3})  collisions "
+                         f"{_fmt(row['collisions'])} ({row['thesis_collisions']:>2})  per step "
+                         f"{row['collisions_per_step']['mean']:.3f}  found {row['found']:.0%}")
+        summary[name] = rows
+    rida = results["RIDA"]
+    jogs = np.asarray(rida.overrides_per_bin)[:, :, 1].mean(0)
+    positive = np.asarray(rida.positive_per_bin).mean(0)
+    summary["fig_7_12"] = {"light_ri_activations_per_10": jogs.round(3).tolist(),
+                           "positive_reinforcement_per_10": positive.round(3).tolist()}
+    lines.append("fig. 7-12, RIDA per 10 steps, first 20 bins: light-RI activations / positive reinforcement")
+    lines.append("  " + " ".join(f"{j:.2f}/{p:.2f}" for j, p in zip(jogs[:20], positive[:20])))
+    return lines, summary, results
+
+
+def task3_report(seeds, arena, load=None, steps=100):
+    vehicles = {"RIDA": tasks.task3(arena=arena), "no-RI": tasks.task3(ri=False, arena=arena)}
+    if load:  # start from loaded task-2 DAs instead of training them here
+        vehicles = {k: v.replace(pretrain=()) for k, v in vehicles.items()}
+    results = {name: _run(cfg, seeds, steps, load(cfg) if load else None) for name, cfg in vehicles.items()}
+    positive = {name: np.asarray(r.positive_per_bin).sum(1) * 10.0 / steps for name, r in results.items()}
+    ratio = bootstrap_ci(np.stack([positive["RIDA"], positive["no-RI"]], 1),
+                         statistic=lambda s: s[:, 0].mean() / max(s[:, 1].mean(), 1e-12), reps=1000, seed=0)
+    rida = results["RIDA"]
+    summary = {
+        "positive_per_10": {name: _stat(p) for name, p in positive.items()},
+        "ratio_rida_over_no_ri": {"point": float(ratio[0]), "ci95": [float(ratio[1]), float(ratio[2])], "thesis": 2.0},
+        "fig_7_14": {
+            "positive_per_10": np.asarray(rida.positive_per_bin).mean(0).round(3).tolist(),
+            "light_ri_activations_per_10": np.asarray(rida.overrides_per_bin)[:, :, 1].mean(0).round(3).tolist(),
+            "collision_ri_activations_per_10": np.asarray(rida.overrides_per_bin)[:, :, 2].mean(0).round(3).tolist(),
+        },
+    }
+    lines = [f"positive reinforcement per 10 steps over {steps} steps, mean [95% CI]:"]
+    lines += [f"  {name:<6} {_fmt(summary['positive_per_10'][name])}" for name in positive]
+    lines.append(f"  RIDA / no-RI = {ratio[0]:.2f} [{ratio[1]:.2f}, {ratio[2]:.2f}] (thesis: about 2)")
+    fig = summary["fig_7_14"]
+    lines.append("fig. 7-14, RIDA per 10 steps: positive / light-RI / collision-RI activations")
+    lines.append("  " + " ".join(f"{p:.2f}/{l:.2f}/{c:.2f}" for p, l, c in zip(
+        fig["positive_per_10"], fig["light_ri_activations_per_10"], fig["collision_ri_activations_per_10"])))
+    return lines, summary, results
+
+
+def task4_report(seeds, arena, load=None, training_steps=tasks.TASK4_TRAINING_STEPS,
+                 performance_steps=tasks.TASK4_PERFORMANCE_STEPS):
+    vehicles = {"training": (tasks.task4_training(arena=arena), training_steps),
+                "performance": (tasks.task4(arena=arena, training_steps=training_steps), performance_steps),
+                "untaught": (tasks.task4(arena=arena, training_steps=training_steps, taught=False), performance_steps)}
+    results = {name: _run(cfg, seeds, steps) for name, (cfg, steps) in vehicles.items()}
+    training = results["training"]
+    caught = np.asarray(training.overrides_per_bin)[:, :, 2].sum(1)
+    summary = {
+        "instructor_failures_caught": _stat(caught),
+        "training_collisions_per_10": np.asarray(training.collisions_per_bin).mean(0).round(3).tolist(),
+        "performance_collisions": _stat(results["performance"].total_collisions),
+        "untaught_collisions": _stat(results["untaught"].total_collisions),
+        "performance_collisions_per_10": np.asarray(results["performance"].collisions_per_bin).mean(0).round(3).tolist(),
+        "thesis": {"instructor_failures": 1, "performance_collisions": 1},
+    }
+    lines = [
+        f"training ({training_steps} steps): instructor failures caught by the collision RI "
+        f"{_fmt(summary['instructor_failures_caught'])} (thesis: 1)",
+        "  perceptron collisions per 10 steps (fig. 7-16): "
+        + " ".join(f"{c:.2f}" for c in summary["training_collisions_per_10"]),
+        f"performance ({performance_steps} steps, no RI): collisions {_fmt(summary['performance_collisions'])} "
+        f"(thesis: 1); untaught perceptron {_fmt(summary['untaught_collisions'])}",
+        "  collisions per 10 steps (fig. 7-17): " + " ".join(f"{c:.2f}" for c in summary["performance_collisions_per_10"]),
+    ]
+    return lines, summary, results
+
+
+REPORTS = {"task2": task2_report, "task3": task3_report, "task4": task4_report}
+#: The config whose DA a task's --save-da writes and --load-da reads.
+REPORTS_CONFIG = {"task2": lambda arena: tasks.task2(arena=arena),
+                  "task3": lambda arena: tasks.task3(arena=arena).replace(pretrain=()),
+                  "task4": lambda arena: tasks.task4(arena=arena)}
