@@ -1,0 +1,97 @@
+"""Light sensors and the light reflexes (7.2.3, 7.5, 7.6, App. D vehicles 2 and 3)."""
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import ridax
+from ridax import arena as arena_lib, reflexes, sensors
+from ridax.arena import ACTIONS
+
+
+@pytest.fixture(scope="module")
+def thesis_light():
+    arena = arena_lib.thesis()
+    return arena, sensors.light_intensity(arena.walls, arena.light)
+
+
+def test_the_central_wall_shields_the_other_chamber(thesis_light):
+    arena, intensity = thesis_light
+    right_chamber = intensity[0:7, 6:10]
+    assert right_chamber.max() == 0.0
+    assert intensity[2, 3, 0, 2] > 0  # facing the light (heading 0 points along -column) from next door
+
+
+def test_response_falls_with_distance_linearly_then_exponentially():
+    d = np.array([0.0, 1.0, 2.0, 3.0, 4.0, 8.0])
+    r = sensors.photo_response(d, threshold=2.0, decay=2.0)
+    assert np.all(np.diff(r) < 0)
+    assert r[1] - r[0] == pytest.approx(r[2] - r[1])  # linear up to the threshold
+    assert r[4] / r[3] == pytest.approx(np.exp(-0.5))  # exponential beyond
+
+
+def test_a_sensor_sees_only_its_own_sector(thesis_light):
+    arena, intensity = thesis_light
+    reading = intensity[2, 4, 0]  # light two cells along heading 0, straight ahead
+    assert reading[2] > 0 and np.all(np.delete(reading, 2) == 0)
+
+
+def test_levels_are_one_hot_and_far_when_unseen(thesis_light):
+    arena, intensity = thesis_light
+    levels = sensors.light_levels(intensity)
+    assert np.all(levels[0:7, 6:10] == 2)
+    assert levels[2, 3, 0, 2] == 0  # adjacent: near
+
+
+def _senses(left, right):
+    light = jnp.array([left, 0.0, 0.0, 0.0, right], jnp.float32)
+    return {"light_intensity": light}
+
+
+@pytest.mark.parametrize("da_action,expect_action,expect_r", [("L", "L", 1.0), ("LF", "LF", 1.0), ("F", "LF", -1.0), ("R", "LF", -1.0)])
+def test_light_seeking_jogs_toward_a_peripheral_light(da_action, expect_action, expect_r):
+    ri = reflexes.LightSeekingReflex()
+    proposal, _ = ri.propose(ri.params(), ri.init(), _senses(0.5, 0.0), jnp.int32(ACTIONS.index(da_action)), None)
+    assert bool(proposal.active)
+    assert int(proposal.action) == ACTIONS.index(expect_action)
+    assert float(proposal.reinforcement) == expect_r
+
+
+def test_light_seeking_is_quiet_without_peripheral_light():
+    ri = reflexes.LightSeekingReflex()
+    proposal, _ = ri.propose(ri.params(), ri.init(), _senses(0.0, 0.0), jnp.int32(2), None)
+    assert not bool(proposal.active)
+
+
+def test_light_avoiding_reinforces_the_change_over_two_steps():
+    ri = reflexes.LightAvoidingReflex()
+    state, params = ri.init(), ri.params()
+    rs = []
+    for total in (0.9, 0.9, 0.5, 0.5, 0.5, 0.8):  # light readings on L2 only: no jogging
+        senses = {"light_intensity": jnp.array([0.0, 0.0, total, 0.0, 0.0], jnp.float32)}
+        proposal, state = ri.propose(params, state, senses, jnp.int32(2), None)
+        rs.append(float(proposal.reinforcement))
+    # step 2 sees 0.5 vs 0.9 two steps before: +1; step 3 0.5 vs 0.9: +1; step 4 0.5 vs 0.5: 0; step 5 rose: -1
+    assert rs == [0.0, 0.0, 1.0, 1.0, 0.0, -1.0]
+
+
+def test_light_avoiding_jogs_away():
+    ri = reflexes.LightAvoidingReflex()
+    proposal, _ = ri.propose(ri.params(), ri.init(), _senses(0.0, 0.5), jnp.int32(ACTIONS.index("F")), None)
+    assert bool(proposal.active) and int(proposal.action) == ACTIONS.index("LF")
+
+
+def test_a_light_task_needs_a_light():
+    dark = arena_lib.from_ascii("....\n....\n....\n", name="dark")
+    with pytest.raises(ValueError, match="light"):
+        ridax.tasks.task2(arena=dark)
+
+
+def test_a_light_inside_a_wall_is_refused():
+    with pytest.raises(ValueError, match="light"):
+        ridax.tasks.task2().replace(light=(0, 5))
+
+
+def test_a_leg_start_outside_the_arena_is_refused():
+    with pytest.raises(ValueError, match="legs"):
+        ridax.tasks.task2().replace(legs=((3, 2, 7), (12, 2, 0)))

@@ -1,0 +1,102 @@
+"""Tasks 2 and 4 at modest sizes: the thesis's claims as significance tests, and trained DAs
+that persist (7.5, 7.7; issue: light, learned goal seeking and cascading instructors)."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from scipy import stats
+
+import ridax
+from ridax import checkpoint, engine, reports, tasks
+
+SEEDS = 64
+
+
+@pytest.fixture(scope="module")
+def task2_results():
+    steps = len(tasks.TABLE_7_1_STARTS) * tasks.LEG_STEPS
+    return {ri: ridax.run(tasks.task2(ri=ri), seeds=SEEDS, steps=steps, record="bins") for ri in (True, False)}
+
+
+def test_rida_finds_the_light_in_fewer_steps_than_no_ri(task2_results):
+    rida = np.asarray(task2_results[True].steps_to_light).sum(1)
+    no_ri = np.asarray(task2_results[False].steps_to_light).sum(1)
+    assert stats.mannwhitneyu(rida, no_ri, alternative="less").pvalue < 0.01
+
+
+def test_rida_collides_less_per_step(task2_results):
+    rate = {ri: np.asarray(r.leg_collisions).sum(1) / np.asarray(r.steps_to_light).sum(1)
+            for ri, r in task2_results.items()}
+    assert stats.mannwhitneyu(rate[True], rate[False], alternative="less").pvalue < 0.01
+
+
+def test_light_ri_activations_fall_while_positive_reinforcement_goes_on(task2_results):
+    """Fig. 7-12: the light RI's jogs fall toward zero; the DA keeps being rewarded."""
+    rida = task2_results[True]
+    jogs = np.asarray(rida.overrides_per_bin)[:, :, 1]
+    early, later = jogs[:, :3].sum(1), jogs[:, 10:13].sum(1)
+    assert stats.wilcoxon(later, early, alternative="less").pvalue < 0.01
+    positive = np.asarray(rida.positive_per_bin)[:, 10:13].sum(1)
+    assert positive.mean() > 2 * later.mean()
+
+
+def test_steps_to_light_is_the_cap_where_the_light_was_not_found(task2_results):
+    result = task2_results[False]
+    found = np.asarray(result.steps_to_light)
+    assert found.max() == tasks.LEG_STEPS and found.min() >= 1
+
+
+def test_the_taught_perceptron_collides_less_than_an_untaught_one():
+    taught = ridax.run(tasks.task4(), seeds=SEEDS, steps=tasks.TASK4_PERFORMANCE_STEPS, record="bins")
+    untaught = ridax.run(tasks.task4(taught=False), seeds=SEEDS, steps=tasks.TASK4_PERFORMANCE_STEPS, record="bins")
+    a, b = np.asarray(taught.total_collisions), np.asarray(untaught.total_collisions)
+    assert stats.mannwhitneyu(a, b, alternative="less").pvalue < 0.01
+
+
+def test_the_instructor_teaches_during_training():
+    result = ridax.run(tasks.task4_training(), seeds=16, steps=tasks.TASK4_TRAINING_STEPS, record="bins")
+    overrides = np.asarray(result.overrides_per_bin)
+    assert overrides[:, :, 1].sum() > 0  # the trained RRNN corrects the perceptron
+    assert overrides[:, :3, 1].sum() > overrides[:, -3:, 1].sum()  # less and less as it learns
+
+
+def test_a_saved_and_reloaded_da_continues_exactly_as_the_original(tmp_path):
+    config = tasks.task1()
+    trained = ridax.run(config, seeds=8, steps=60)
+    path = tmp_path / "da.npz"
+    reports.save_da(path, config, trained)
+    loaded = reports.load_da(path, config, np.arange(8))
+    original = ridax.run(config, seeds=8, steps=40, learner=trained.final.learner)
+    reloaded = ridax.run(config, seeds=8, steps=40, learner=loaded)
+    for a, b in zip(jax_leaves(original), jax_leaves(reloaded)):
+        np.testing.assert_array_equal(a, b)
+
+
+def jax_leaves(result):
+    import jax
+    return [np.asarray(x) for x in jax.tree.leaves(result)]
+
+
+def test_a_da_checkpoint_of_another_shape_is_refused(tmp_path):
+    path = tmp_path / "da1.npz"
+    reports.save_da(path, tasks.task1(), ridax.run(tasks.task1(), seeds=4, steps=5))
+    with pytest.raises(ValueError):
+        reports.load_da(path, tasks.task2(), np.arange(4))  # 30 inputs, not 15
+
+
+def test_pretrain_phases_must_share_the_da():
+    with pytest.raises(ValueError, match="pretrain"):
+        tasks.task3().replace(pretrain=((tasks.task1(), 10),))
+
+
+def test_cli_refuses_a_bad_checkpoint_with_exit_2(tmp_path):
+    bad = tmp_path / "bad.npz"
+    bad.write_text("not a checkpoint")
+    out = tmp_path / "out"
+    proc = subprocess.run([sys.executable, "-m", "ridax", "run", "task3", "--seeds", "4", "--load-da", str(bad),
+                           "--out", str(out)], capture_output=True, text=True)
+    assert proc.returncode == 2
+    assert len(proc.stderr.strip().splitlines()) == 1 and "Traceback" not in proc.stderr
+    assert not out.exists()
