@@ -443,7 +443,11 @@ def _pretrained_learner(phases, seed, learner_state):
     """Run (config, steps) phases in order, each carrying the DA's state to the next."""
     for phase_config, phase_steps in phases:
         phase = make_run_one(phase_config, phase_steps, "bins")
-        learner_state = phase(seed, phase_config.params(), learner_state).final.learner
+        phase_params = phase_config.params()
+        learner_state = phase(seed, phase_params, learner_state).final.learner
+        end_phase = getattr(phase_config.learner, "end_phase", None)
+        if end_phase is not None:  # e.g. the perceptron's off-line training (App. D)
+            learner_state = end_phase(phase_params.learner, learner_state)
     return learner_state
 
 

@@ -102,26 +102,28 @@ TASK4_PERFORMANCE_STEPS = 100
 
 
 def task4_training(arena: arena_lib.Arena | None = None, teacher_steps: int = TASK4_TEACHER_STEPS,
-                   taught: bool = True) -> VehicleConfig:
+                   taught: bool = True, mode: str = "online") -> VehicleConfig:
     """Task 4's training phase (7.7.2): a perceptron DA on the 5 binary "near" sonar inputs,
     taught by an RRNN trained ``teacher_steps`` steps on task 1 and acting as an RI (rank 1),
     backed by the collision RI (rank 2). ``taught=False``: the perceptron alone, for comparison.
+    ``mode="offline"``: the perceptron collects its training set and learns from it after the
+    phase (App. D); ``"online"`` learns as it goes (fig. 7-16).
     """
     arena = arena or arena_lib.thesis()
     teacher = from_policy(((task1(arena=arena), teacher_steps),), inputs=("sonar",), rank=1)
     return VehicleConfig(
-        name="task4-training" if taught else "task4-untaught", arena=arena, learner=Perceptron(),
+        name="task4-training" if taught else "task4-untaught", arena=arena, learner=Perceptron(mode=mode),
         da_inputs=("sonar_near",), reflexes=(teacher, CollisionReflex(rank=2)) if taught else (),
         start=THESIS_START,
     )
 
 
 def task4(arena: arena_lib.Arena | None = None, training_steps: int = TASK4_TRAINING_STEPS,
-          teacher_steps: int = TASK4_TEACHER_STEPS, taught: bool = True) -> VehicleConfig:
+          teacher_steps: int = TASK4_TEACHER_STEPS, taught: bool = True, mode: str = "online") -> VehicleConfig:
     """Task 4's performance phase (7.7.3): the perceptron alone, no RI, after ``training_steps``
     of training (:func:`task4_training`) inside the same compiled program. ``taught=False``:
     a perceptron that had no teacher."""
-    training = task4_training(arena, teacher_steps, taught=taught)
+    training = task4_training(arena, teacher_steps, taught=taught, mode=mode)
     return VehicleConfig(
         name="task4" if taught else "task4-untaught", arena=training.arena, learner=training.learner,
         da_inputs=training.da_inputs, start=THESIS_START, pretrain=((training, training_steps),),

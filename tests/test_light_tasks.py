@@ -100,3 +100,11 @@ def test_cli_refuses_a_bad_checkpoint_with_exit_2(tmp_path):
     assert proc.returncode == 2
     assert len(proc.stderr.strip().splitlines()) == 1 and "Traceback" not in proc.stderr
     assert not out.exists()
+
+
+def test_offline_training_teaches_the_perceptron_too():
+    """App. D's off-line mode: collect the training set, learn from it after the phase."""
+    offline = ridax.run(tasks.task4(mode="offline"), seeds=SEEDS, steps=tasks.TASK4_PERFORMANCE_STEPS, record="bins")
+    untaught = ridax.run(tasks.task4(taught=False), seeds=SEEDS, steps=tasks.TASK4_PERFORMANCE_STEPS, record="bins")
+    a, b = np.asarray(offline.total_collisions), np.asarray(untaught.total_collisions)
+    assert stats.mannwhitneyu(a, b, alternative="less").pvalue < 0.01

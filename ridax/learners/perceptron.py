@@ -5,13 +5,19 @@
 
 t is one-hot on the action the winning RI took (the engine's ``teacher`` signal), y one-hot on
 the perceptron's own action; nothing is learned in a step where no RI took control (t = y).
-Updates are online, one per step, made at the next step as for every ridax learner.
+
+``mode="online"`` (default, fig. 7-16) updates once per step, at the next step as for every
+ridax learner. ``mode="offline"`` (App. D: "the training set was used in an off-line training
+session") only collects the taught steps (up to ``buffer`` of them) while it trains, and
+``end_phase`` then runs ``epochs`` passes of the delta rule over them; the engine calls it at
+the end of each pretrain phase.
 """
 
 from __future__ import annotations
 
 import dataclasses
 
+import jax
 import jax.numpy as jnp
 import optax
 from flax import struct
@@ -33,6 +39,9 @@ class PerceptronState:
     w: jnp.ndarray  # [n + 1, 5], the last row the bias
     last_x: jnp.ndarray  # [n + 1] input of the step awaiting its update
     last_action: jnp.ndarray  # int32 []
+    examples: jnp.ndarray  # [buffer, n + 1] offline mode: taught inputs (zeros online)
+    targets: jnp.ndarray  # int32 [buffer], the teacher's actions, -1 where empty
+    count: jnp.ndarray  # int32 [], examples collected
 
 
 @dataclasses.dataclass(frozen=True)
@@ -40,10 +49,16 @@ class Perceptron:
     rate: float = 0.5
     action_noise: float = 0.01
     init_scale: float = 0.1
+    mode: str = "online"
+    buffer: int = 256
+    epochs: int = 10
 
     name = "perceptron"
 
     def __post_init__(self):
+        _validate.choice("learner.mode", self.mode, ("online", "offline"))
+        _validate.integer("learner.buffer", self.buffer, lo=1, hi=1_000_000)
+        _validate.integer("learner.epochs", self.epochs, lo=1, hi=10_000)
         _validate.number("learner.rate", self.rate, 0.0, 10.0)
         _validate.number("learner.action_noise", self.action_noise, 0.0, 1e3)
         _validate.number("learner.init_scale", self.init_scale, 0.0, 1e3)
@@ -59,19 +74,56 @@ class Perceptron:
 
     def init(self, params: PerceptronParams, n_inputs: int, u_init) -> PerceptronState:
         w = signed(u_init, params.init_scale).reshape(n_inputs + 1, N_ACTIONS)
-        return PerceptronState(w=w, last_x=jnp.zeros(n_inputs + 1, jnp.float32), last_action=jnp.int32(-1))
+        size = self.buffer if self.mode == "offline" else 1
+        return PerceptronState(
+            w=w, last_x=jnp.zeros(n_inputs + 1, jnp.float32), last_action=jnp.int32(-1),
+            examples=jnp.zeros((size, n_inputs + 1), jnp.float32), targets=jnp.full(size, -1, jnp.int32),
+            count=jnp.int32(0),
+        )
+
+    @staticmethod
+    def _delta(params, w, x, target, own):
+        """One delta-rule step with optax.sgd: t, y one-hot (zero rows when untaught)."""
+        gradient = -x[:, None] * (target - own)[None, :]  # of 0.5 |t - y|^2 in the delta rule
+        optimizer = optax.sgd(params.rate)
+        updates, _ = optimizer.update(gradient, optimizer.init(w))
+        return optax.apply_updates(w, updates)
+
+    def end_phase(self, params: PerceptronParams, state: PerceptronState) -> PerceptronState:
+        """Offline mode: train on the collected examples, ``epochs`` passes in order."""
+        if self.mode != "offline":
+            return state
+        eye = jnp.eye(N_ACTIONS)
+
+        def example(w, i):
+            x, t = state.examples[i], state.targets[i]
+            own = eye[jnp.argmax(x @ w)]
+            target = jnp.where(t >= 0, eye[jnp.maximum(t, 0)], own)
+            return self._delta(params, w, x, target, own), None
+
+        def epoch(w, _):
+            return jax.lax.scan(example, w, jnp.arange(self.buffer))[0], None
+
+        w = jax.lax.scan(epoch, state.w, None, length=self.epochs)[0]
+        return state.replace(w=w)
 
     def act(self, state: PerceptronState, x):
         return jnp.argmax(jnp.append(x, 1.0) @ state.w).astype(jnp.int32)
 
     def step(self, params: PerceptronParams, state: PerceptronState, x, reinforcement, u, teacher=-1):
         taught = (teacher >= 0) & (state.last_action >= 0)
-        target = jnp.where(taught, jnp.eye(N_ACTIONS)[jnp.maximum(teacher, 0)], 0.0)
-        own = jnp.where(taught, jnp.eye(N_ACTIONS)[jnp.maximum(state.last_action, 0)], 0.0)
-        gradient = -state.last_x[:, None] * (target - own)[None, :]  # of 0.5 |t - y|^2 in the delta rule
-        optimizer = optax.sgd(params.rate)
-        updates, _ = optimizer.update(gradient, optimizer.init(state.w))
-        w = optax.apply_updates(state.w, updates)
+        examples, targets, count, w = state.examples, state.targets, state.count, state.w
+        if self.mode == "offline":
+            slot = jnp.minimum(count, self.buffer - 1)
+            keep = taught & (count < self.buffer)
+            examples = jnp.where(keep, examples.at[slot].set(state.last_x), examples)
+            targets = jnp.where(keep, targets.at[slot].set(teacher), targets)
+            count = count + keep
+        else:
+            target = jnp.where(taught, jnp.eye(N_ACTIONS)[jnp.maximum(teacher, 0)], 0.0)
+            own = jnp.where(taught, jnp.eye(N_ACTIONS)[jnp.maximum(state.last_action, 0)], 0.0)
+            w = self._delta(params, w, state.last_x, target, own)
         inputs = jnp.append(x, 1.0)
         action = jnp.argmax(inputs @ w + signed(u, params.action_noise)).astype(jnp.int32)
-        return action, PerceptronState(w=w, last_x=inputs, last_action=action)
+        return action, PerceptronState(w=w, last_x=inputs, last_action=action, examples=examples,
+                                       targets=targets, count=count)
