@@ -108,3 +108,21 @@ def test_offline_training_teaches_the_perceptron_too():
     untaught = ridax.run(tasks.task4(taught=False), seeds=SEEDS, steps=tasks.TASK4_PERFORMANCE_STEPS, record="bins")
     a, b = np.asarray(offline.total_collisions), np.asarray(untaught.total_collisions)
     assert stats.mannwhitneyu(a, b, alternative="less").pvalue < 0.01
+
+
+@pytest.mark.parametrize("name,steps", [("task2", 120), ("task3", 30), ("task4", 30)])
+def test_a_light_task_seed_does_not_depend_on_its_batch(name, steps):
+    config = tasks.get(name)
+    alone = ridax.run(config, seeds=[5], steps=steps)
+    batch = ridax.run(config, seeds=[9, 5, 2, 11], steps=steps)
+    for a, b in zip(jax_leaves(alone), jax_leaves(batch)):
+        np.testing.assert_array_equal(a[0], b[1])
+
+
+def test_task2_takes_another_light_position():
+    moved = tasks.task2().replace(light=(8, 8))
+    result = ridax.run(moved, seeds=8, steps=400, record="bins")
+    assert np.asarray(result.steps_to_light).shape == (8, 5)
+    assert engine.make_vehicle(moved) is not None
+    default = ridax.run(tasks.task2(), seeds=8, steps=400, record="bins")
+    assert not np.array_equal(np.asarray(result.steps_to_light), np.asarray(default.steps_to_light))
