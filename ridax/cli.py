@@ -97,7 +97,9 @@ def _add_sweep_parser(sub) -> None:
                "feature_noise,action_noise}, collision.{sustain,reinforcement}, collision_reinforcement "
                "(ridax.sweep.param_names(config) lists any vehicle's). Multi-host (GPU cluster, TPU pod): "
                "run the same command on every host with --distributed (or --coordinator/--num-processes/"
-               "--process-id) and --out on a shared filesystem.",
+               "--process-id) and --out on a shared filesystem (this needs `import ridax` not to start the XLA "
+               "backend; where it does, the command says so: use jax.distributed.initialize() and then "
+               "ridax.sweep(...) from Python, README 'On a GPU cluster or a TPU pod').",
     )
     swp.add_argument("task", help="a task name (ridax.tasks.REGISTRY: task0, task1, task1-no-ri, ...)")
     swp.add_argument("--seeds", required=True, help="number of seeds (0..N-1)")
@@ -339,24 +341,32 @@ def cmd_sweep(args) -> int:
     chunk_seeds, devices = _int_arg("--chunk-seeds", args.chunk_seeds), _int_arg("--devices", args.devices)
     grid = _grid_arg(args.grid)
     explicit = [args.coordinator, args.num_processes, args.process_id]
-    if any(v is not None for v in explicit):
-        if any(v is None for v in explicit):
-            raise UsageError("--coordinator, --num-processes and --process-id go together")
+    if any(v is not None for v in explicit) or args.distributed:
+        kwargs = {}
+        if any(v is not None for v in explicit):
+            if any(v is None for v in explicit):
+                raise UsageError("--coordinator, --num-processes and --process-id go together")
+            n = _int_arg("--num-processes", args.num_processes)
+            pid = _int_arg("--process-id", args.process_id, lo=0)
+            if pid >= n:
+                raise UsageError(f"--process-id: must be below --num-processes ({n}), got {pid}")
+            kwargs = dict(coordinator_address=args.coordinator, num_processes=n, process_id=pid)
         import jax
+        from jax._src import xla_bridge
 
-        n = _int_arg("--num-processes", args.num_processes)
-        pid = _int_arg("--process-id", args.process_id, lo=0)
-        if pid >= n:
-            raise UsageError(f"--process-id: must be below --num-processes ({n}), got {pid}")
-        jax.distributed.initialize(coordinator_address=args.coordinator, num_processes=n, process_id=pid)
-    elif args.distributed:
-        import jax
-
-        jax.distributed.initialize()
+        if xla_bridge.backends_are_initialized():
+            raise UsageError("--distributed: the XLA backend was started while importing ridax, and "
+                             "jax.distributed.initialize() must come first; call jax.distributed.initialize() "
+                             "and then ridax.sweep(...) from Python (README, 'On a GPU cluster or a TPU pod')")
+        jax.distributed.initialize(**kwargs)
     try:
         result = sweep_lib.sweep(args.task, seeds, steps, grid=grid, out=args.out, chunk_seeds=chunk_seeds,
                                  progress=not args.no_progress, devices=devices, repair=args.repair)
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, ValueError) as error:
+        # An interrupt inside a file write can surface as the writer's ValueError ("I/O
+        # operation on closed file") with the KeyboardInterrupt as its context.
+        if isinstance(error, ValueError) and not isinstance(error.__context__, KeyboardInterrupt):
+            raise
         print(f"ridax sweep: interrupted; the chunks stored in {args.out} are kept: rerun the same command to "
               f"resume", file=sys.stderr)
         return 130

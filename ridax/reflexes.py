@@ -21,6 +21,7 @@ import dataclasses
 from typing import Any, Callable, NamedTuple
 
 import jax.numpy as jnp
+import numpy as np
 from flax import struct
 
 from ridax import _validate
@@ -150,7 +151,7 @@ def from_function(name: str, rank: int, fn: Callable, n_noise: int = 0, **numeri
 
 
 _LF, _RF = ACTIONS.index("LF"), ACTIONS.index("RF")
-_TURN_SIGN = jnp.asarray([-1, -1, 0, 1, 1], jnp.int32)  # L, LF turn left; RF, R turn right
+_TURN_SIGN = np.asarray([-1, -1, 0, 1, 1], np.int32)  # L, LF turn left; RF, R turn right (numpy: no backend at import)
 
 
 @struct.dataclass
@@ -204,7 +205,7 @@ class LightSeekingReflex:
     def propose(self, params: LightParams, state, senses, da_action, u):
         seen, side = _peripheral_side(senses, params.detect)
         want = side * self.direction
-        already = _TURN_SIGN[da_action] == want
+        already = jnp.asarray(_TURN_SIGN)[da_action] == want
         jog = jnp.where(want < 0, _LF, _RF).astype(jnp.int32)
         proposal = Proposal(
             active=seen,
@@ -247,7 +248,7 @@ class LightAvoidingReflex:
 
     def propose(self, params: LightParams, state: AvoidState, senses, da_action, u):
         seen, side = _peripheral_side(senses, params.detect)
-        already = _TURN_SIGN[da_action] == -side
+        already = jnp.asarray(_TURN_SIGN)[da_action] == -side
         jog = jnp.where(side > 0, _LF, _RF).astype(jnp.int32)
         total = senses["light_intensity"].sum()
         change = jnp.where(state.steps >= 2, total - state.history[0], 0.0)

@@ -73,13 +73,14 @@ __all__ = ["sweep", "open_sweep", "SweepResult", "param_names", "set_param", "gr
 BIN_FIELDS = ("collisions_per_bin", "control_per_bin", "positive_per_bin", "negative_per_bin")
 #: Per-leg arrays, stored when the vehicle has a legs protocol (they are not None).
 EXTRA_FIELDS = ("steps_to_light", "leg_collisions")
-#: What the chunk sizing aims at: arenas (seeds x grid points) per chunk. On the project's
-#: 2-core CPU, chunks of a few thousand arenas run fastest (the carried state stays in cache);
-#: larger chunks only cost memory.
-TARGET_ARENAS = 8192
-#: The memory a chunk may use (working set estimated as WORKING_FACTOR x the carried state
-#: plus the bins, two chunks in flight).
-CHUNK_MEMORY = 1 << 30
+#: What the chunk sizing aims at: arenas (seeds x grid points) per chunk and device. On the
+#: project's 2-core CPU, 2048-4096 arenas per device ran fastest (the carried state stays in
+#: cache; 16384 ran at half the speed); accelerators want large batches.
+TARGET_ARENAS_PER_DEVICE = {"cpu": 4096}
+TARGET_ARENAS_ACCELERATOR = 65536
+#: The memory a chunk may use per device (working set estimated as WORKING_FACTOR x the
+#: carried state plus the bins, two chunks in flight).
+CHUNK_MEMORY_PER_DEVICE = 1 << 30
 WORKING_FACTOR = 4
 SEED_ALIGN = 64
 SWEEP_KIND = "ridax.sweep"
@@ -348,18 +349,21 @@ def _shapes(config, steps: int) -> tuple[dict, int]:
     return shapes, nbytes
 
 
-def auto_chunking(n_seeds: int, n_points: int, bytes_per_arena: int,
-                  chunk_seeds: int | None = None) -> tuple[int, int]:
-    """(chunk_seeds, chunk_points) from the sizes alone (not from the free memory, so a
-    rerun on any machine picks the same chunks): about TARGET_ARENAS arenas per chunk,
-    within CHUNK_MEMORY, seeds in multiples of SEED_ALIGN, chunks of equal size. With
-    `chunk_seeds` given, only the grid points per chunk are chosen (all, if they fit)."""
+def auto_chunking(n_seeds: int, n_points: int, bytes_per_arena: int, chunk_seeds: int | None = None,
+                  n_devices: int = 1, platform: str = "cpu") -> tuple[int, int]:
+    """(chunk_seeds, chunk_points) from the sizes and the devices, never from the free memory:
+    about ``TARGET_ARENAS_PER_DEVICE`` arenas (seeds x grid points) per device and chunk, within
+    ``CHUNK_MEMORY_PER_DEVICE``, seeds in multiples of SEED_ALIGN, chunks of equal size. With
+    `chunk_seeds` given, only the grid points per chunk are chosen (all, if they fit). A rerun
+    without `chunk_seeds` adopts the chunking stored in the directory, whatever the devices."""
     per_arena = max(1, WORKING_FACTOR * bytes_per_arena)
+    memory = CHUNK_MEMORY_PER_DEVICE * max(1, n_devices)
     if chunk_seeds is not None:
         chunk_seeds = min(chunk_seeds, n_seeds)
-        fit = max(1, CHUNK_MEMORY // (2 * per_arena * chunk_seeds))
+        fit = max(1, memory // (2 * per_arena * chunk_seeds))
         return chunk_seeds, n_points if n_points <= fit else math.ceil(n_points / math.ceil(n_points / fit))
-    max_arenas = max(SEED_ALIGN, min(TARGET_ARENAS, CHUNK_MEMORY // (2 * per_arena)))
+    target = TARGET_ARENAS_PER_DEVICE.get(platform, TARGET_ARENAS_ACCELERATOR) * max(1, n_devices)
+    max_arenas = max(SEED_ALIGN, min(target, memory // (2 * per_arena)))
     if n_points * SEED_ALIGN <= max_arenas:
         chunk_points = n_points
     else:
@@ -411,7 +415,7 @@ class SweepResult:
         from ridax.store import StoreError
 
         store = self.store
-        keys = list(self.fields if keys is None else keys)
+        keys = list(["seeds"] + self.fields if keys is None else keys)
         unknown = [k for k in keys if k not in self.record["arrays"] and k != "seeds"]
         if unknown:
             raise StoreError(f"load: unknown arrays {unknown}; stored: {['seeds'] + self.fields}")
@@ -643,7 +647,7 @@ def sweep(task, seeds, steps: int, grid: Mapping[str, Sequence] | None = None, o
     """
     from ridax import _validate
     from ridax.engine import seeds_array
-    from ridax.store import StoreError, SweepStore
+    from ridax.store import StoreError
 
     # -- validate everything in plain Python, before compiling or writing
     task_name, config = _resolve_config(task)
@@ -665,7 +669,8 @@ def sweep(task, seeds, steps: int, grid: Mapping[str, Sequence] | None = None, o
     seed_info = _seed_description(seed_array)
     n_seeds, n_points = len(seed_array), len(points)
     stored = _stored_chunking(out) if chunk_seeds is None else None
-    chunk_seeds, chunk_points = stored or auto_chunking(n_seeds, n_points, bytes_per_arena, chunk_seeds)
+    chunk_seeds, chunk_points = stored or auto_chunking(n_seeds, n_points, bytes_per_arena, chunk_seeds,
+                                                        len(devices), devices[0].platform)
     chunk_seeds, chunk_points = min(chunk_seeds, n_seeds), min(max(1, chunk_points), n_points)
     layout = _layout(n_seeds, n_points, chunk_seeds, chunk_points)
     record = _record(task_name, config, steps, seed_info, grid, layout, shapes)
@@ -673,7 +678,7 @@ def sweep(task, seeds, steps: int, grid: Mapping[str, Sequence] | None = None, o
 
     # -- open the store (process 0), verify what is there
     if n_processes == 1:
-        store = SweepStore.create_or_open(out, record, layout["n_chunks"], _versions())
+        store = _create_or_open(out, record, layout["n_chunks"])
         todo = _todo(store, repair)
         if seed_info["range"] is None:
             _write_seeds(out, seed_array, seed_info)
@@ -683,7 +688,8 @@ def sweep(task, seeds, steps: int, grid: Mapping[str, Sequence] | None = None, o
         mine = todo[process::n_processes]
 
     result = _result_from_record(out, store.config)
-    done_runs = sum(_chunk_runs(i, layout, n_seeds, n_points) for i in range(layout["n_chunks"]) if i not in todo)
+    pending = set(todo)
+    done_runs = sum(_chunk_runs(i, layout, n_seeds, n_points) for i in range(layout["n_chunks"]) if i not in pending)
     bar = _Progress(progress and process == 0, n_seeds * n_points if n_processes == 1 else
                     sum(_chunk_runs(i, layout, n_seeds, n_points) for i in mine),
                     done_runs if n_processes == 1 else 0, steps, n_points)
@@ -696,13 +702,30 @@ def sweep(task, seeds, steps: int, grid: Mapping[str, Sequence] | None = None, o
         from jax.experimental import multihost_utils
 
         multihost_utils.sync_global_devices(f"ridax.sweep done {store.config_hash[:16]}")
+        status, message = 0, ""
         if process == 0:
-            _todo(store, repair=False)  # every chunk verified
-        multihost_utils.sync_global_devices(f"ridax.sweep verified {store.config_hash[:16]}")
+            try:
+                if _todo(store, repair=False):  # verifies every chunk
+                    status, message = 1, f"sweep {out}: chunks are missing after the run"
+            except StoreError as error:
+                status, message = 1, str(error)
+        if int(multihost_utils.broadcast_one_to_all(np.int32(status))) != 0:  # also a barrier
+            raise StoreError(message or f"sweep {out}: process 0 found damaged or missing chunks; see its message")
     missing = store.missing()
     if missing:
         raise StoreError(f"sweep {out}: {len(missing)} chunks still missing after the run")
     return result
+
+
+def _create_or_open(out: Path, record: dict, n_chunks: int):
+    from ridax.store import CorruptChunkError, StoreError, SweepStore
+
+    try:
+        return SweepStore.create_or_open(out, record, n_chunks, _versions())
+    except CorruptChunkError:
+        raise
+    except StoreError as error:
+        raise StoreError(f"{error} -- nothing was changed; give another output directory") from None
 
 
 def _todo(store, repair: bool) -> list[int]:
@@ -740,7 +763,7 @@ def _open_distributed(out, record, layout, seed_array, seed_info, repair, proces
     status, message, todo_mask = 0, "", np.zeros(n_chunks, np.int32)
     if process == 0:
         try:
-            store = SweepStore.create_or_open(out, record, n_chunks, _versions())
+            store = _create_or_open(out, record, n_chunks)
             todo = _todo(store, repair)
             if seed_info["range"] is None:
                 _write_seeds(out, seed_array, seed_info)
@@ -777,7 +800,6 @@ def _compute(store, config, steps, seed_array, grid_params, layout, record, chun
     run_fn = make_run(config, steps, "bins")
     batched = jax.vmap(run_fn, in_axes=(None, 0))  # run_fn stays the outermost jit: no jax.jit here
     chunk_seeds, chunk_points = layout["chunk_seeds"], layout["chunk_points"]
-    n_seeds = len(seed_array)
     n_points = jax.tree.leaves(grid_params)[0].shape[0] if jax.tree.leaves(grid_params) else 1
     fields = list(record["arrays"])
     dtypes = {f: np.dtype(record["arrays"][f]["dtype"]) for f in fields}
