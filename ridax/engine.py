@@ -471,8 +471,8 @@ def make_run_one(config: VehicleConfig, steps: int, record: str = "full"):
     keep_steps = record == "full"
 
     def run_bin(state, params, length):
-        # unroll=2: two steps per loop iteration, ~12 % less CPU time per task-1 step
-        # (benchmarks/throughput.py); task-1 results stay bit-identical. Larger unrolls are
+        # unroll=2: two steps per loop iteration, 10-14 % less CPU time per task-1 step on
+        # the CPU at 1024-4096 seeds; task-1 results stay bit-identical. Larger unrolls are
         # faster still but let XLA fuse across steps and change the floats' last bits.
         state, records = jax.lax.scan(lambda s, _: step(s, params), state, None, length=length, unroll=2)
         return state, (_bin_record(records, n_components), records if keep_steps else None)
