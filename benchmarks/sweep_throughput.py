@@ -29,6 +29,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from _machine import loadavg, machine  # benchmarks/_machine.py: this script's own folder
+
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
 
@@ -48,32 +50,6 @@ print(json.dumps(dict(seeds=n, steps=steps, devices=len(jax.local_devices()), wa
                       compile_s=sum(compiles), chunks=result.record["chunks"], bytes_written=size,
                       peak_rss_bytes=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024)))
 """
-
-
-def machine() -> dict:
-    model = "unknown"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                model = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    import jax
-    import numpy as np
-
-    import ridax
-
-    return dict(cpu_model=model, cpu_count=os.cpu_count(), platform=platform.platform(),
-                python=platform.python_version(), jax=jax.__version__, numpy=np.__version__,
-                ridax=ridax.__version__, memory_gib=round(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 2**30, 1))
-
-
-def loadavg():
-    try:
-        return [float(x) for x in Path("/proc/loadavg").read_text().split()[:3]]
-    except OSError:
-        return None
 
 
 def run_one(n: int, steps: int, devices: int, workdir: Path, keep: bool) -> dict:

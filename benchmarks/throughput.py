@@ -31,6 +31,8 @@ import sys
 import time
 from pathlib import Path
 
+from _machine import loadavg, machine  # benchmarks/_machine.py: this script's own folder
+
 HERE = Path(__file__).resolve().parent
 FULL_SIZES = (1, 64, 1024, 4096, 16384, 65536)
 QUICK_SIZES = (1, 64, 1024)
@@ -151,35 +153,6 @@ def memory(config, steps):
     return dict(state_bytes_per_arena=int(state_bytes), learner_state_bytes=learner,
                 bins_output_bytes_per_arena=int(bins_bytes),
                 bins_output_bytes_per_arena_with_final_state=int(out_bytes), steps=steps)
-
-
-def machine():
-    model = "unknown"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                model = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return dict(cpu_model=model, cpu_count=os.cpu_count(),
-                cpus_available=len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None,
-                platform=platform.platform(), python=platform.python_version(),
-                jax=jax.__version__, jaxlib=getattr(jax.lib, "__version__", None) or _jaxlib_version(),
-                numpy=np.__version__, ridax=ridax.__version__, backend=jax.default_backend(),
-                device_count=jax.device_count(), xla_flags=os.environ.get("XLA_FLAGS", ""))
-
-
-def _jaxlib_version():
-    import jaxlib
-    return jaxlib.__version__
-
-
-def loadavg():
-    try:
-        return [float(x) for x in Path("/proc/loadavg").read_text().split()[:3]]
-    except OSError:
-        return None
 
 
 def run_sharded_subprocess(args, n_devices):
