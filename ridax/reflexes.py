@@ -170,15 +170,8 @@ def _peripheral_side(senses, detect):
 
 
 @dataclasses.dataclass(frozen=True)
-class LightSeekingReflex:
-    """The light-seeking RI of vehicle 2 (7.5.1, App. D).
-
-    When a peripheral light sensor (L0 or L4) detects light it jogs the vehicle one heading
-    unit toward it (LF or RF). If the DA was already turning that way the RI changes nothing
-    on the actuators and sends ``reward`` (+1); otherwise it jogs the vehicle and sends
-    ``punishment`` (-1). App. D's 2-step buffer holds the signal until the learner uses it;
-    here the engine delivers every reinforcement at the next step, which is that buffer.
-    """
+class _LightReflex:
+    """What the light RIs share: they act on light seen by the peripheral sensors L0, L4."""
 
     rank: int = 1
     detect: float = 0.0
@@ -187,7 +180,6 @@ class LightSeekingReflex:
     name: str = "light"
     n_noise = 0
     needs_light = True
-    direction = 1  # +1 seek, -1 avoid
 
     def __post_init__(self):
         _validate.integer(f"reflex {self.name}.rank", self.rank, lo=1)
@@ -199,14 +191,25 @@ class LightSeekingReflex:
         return LightParams(detect=jnp.float32(self.detect), reward=jnp.float32(self.reward),
                            punishment=jnp.float32(self.punishment))
 
+
+@dataclasses.dataclass(frozen=True)
+class LightSeekingReflex(_LightReflex):
+    """The light-seeking RI of vehicle 2 (7.5.1, App. D).
+
+    When a peripheral light sensor (L0 or L4) detects light it jogs the vehicle one heading
+    unit toward it (LF or RF). If the DA was already turning that way the RI changes nothing
+    on the actuators and sends ``reward`` (+1); otherwise it jogs the vehicle and sends
+    ``punishment`` (-1). App. D's 2-step buffer holds the signal until the learner uses it;
+    here the engine delivers every reinforcement at the next step, which is that buffer.
+    """
+
     def init(self):
         return _Empty()
 
     def propose(self, params: LightParams, state, senses, da_action, u):
         seen, side = _peripheral_side(senses, params.detect)
-        want = side * self.direction
-        already = jnp.asarray(_TURN_SIGN)[da_action] == want
-        jog = jnp.where(want < 0, _LF, _RF).astype(jnp.int32)
+        already = jnp.asarray(_TURN_SIGN)[da_action] == side
+        jog = jnp.where(side < 0, _LF, _RF).astype(jnp.int32)
         proposal = Proposal(
             active=seen,
             action=jnp.where(already, da_action, jog).astype(jnp.int32),
@@ -223,7 +226,7 @@ class AvoidState:
 
 
 @dataclasses.dataclass(frozen=True)
-class LightAvoidingReflex:
+class LightAvoidingReflex(_LightReflex):
     """The light-avoiding RI of vehicle 3 (7.6.2, App. D).
 
     Jogs the vehicle away from light detected by L0 or L4 unless the DA is already turning
@@ -232,16 +235,7 @@ class LightAvoidingReflex:
     did not change.
     """
 
-    rank: int = 1
-    detect: float = 0.0
-    reward: float = 1.0
-    punishment: float = -1.0
     name: str = "light-avoid"
-    n_noise = 0
-    needs_light = True
-
-    __post_init__ = LightSeekingReflex.__post_init__
-    params = LightSeekingReflex.params
 
     def init(self) -> AvoidState:
         return AvoidState(history=jnp.zeros(2, jnp.float32), steps=jnp.int32(0))
