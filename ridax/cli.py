@@ -56,6 +56,14 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--save-da", default=None, metavar="FILE", help="save the trained DAs (RIDA vehicle) to FILE")
     run.add_argument("--load-da", default=None, metavar="FILE",
                      help="start the DAs from FILE (tasks 1-3; task 3 then skips its task-2 training)")
+    run.add_argument("--jog", choices=("replace", "nudge"), default=None,
+                     help="tasks 2, 3: the light RI replaces the DA's action with a quarter turn (default) "
+                          "or nudges it one heading unit")
+    run.add_argument("--reinforce", choices=("light-change", "own-move"), default=None,
+                     help="task 3: the light-avoiding RI reinforces the light change over 2 steps (default) "
+                          "or the DA's own move")
+    run.add_argument("--own-history", action="store_true",
+                     help="task 3: the no-RI vehicle starts from a DA trained on task 2 without RIs")
     cmp = sub.add_parser(
         "compare", help="compare the learning speed of two or more tasks or sweep grid points",
         description="Compare the learning speed of two or more variants: the named tasks, run over "
@@ -208,10 +216,19 @@ def cmd_light_task(args) -> int:
     if args.load_da:
         if args.task == "task4":
             raise UsageError("--load-da: task4 trains its own instructor and apprentice")
+        if args.own_history:
+            raise UsageError("--load-da: a checkpoint holds one set of task-2 DAs; it cannot give each "
+                             "vehicle its own history (--own-history)")
         path = args.load_da
         load = lambda config: reports.load_da(path, config, seeds)  # noqa: E731
         load(reports.REPORTS_CONFIG[args.task](arena))  # fail before any run
     kwargs = {"steps": args.steps} if args.task == "task3" else {}
+    if args.jog is not None:
+        kwargs["jog"] = args.jog
+    if args.reinforce is not None:
+        kwargs["reinforce"] = args.reinforce
+    if args.own_history:
+        kwargs["own_history"] = True
     print(f"ridax run {args.task}: {len(seeds)} seeds, arena {arena.name!r}")
     lines, summary, results = reports.REPORTS[args.task](seeds, arena, load, **kwargs)
     print("\n".join(lines))
@@ -231,15 +248,16 @@ def cmd_light_task(args) -> int:
 def cmd_run(args) -> int:
     import ridax
 
-    if args.task in ("task2", "task3", "task4"):
-        if args.seeds < 1:
-            raise UsageError(f"--seeds: must be at least 1, got {args.seeds}")
-        return cmd_light_task(args)
-
+    for flag, value, allowed in (("--jog", args.jog, ("task2", "task3")), ("--reinforce", args.reinforce, ("task3",)),
+                                 ("--own-history", args.own_history or None, ("task3",))):
+        if value is not None and args.task not in allowed:
+            raise UsageError(f"{flag}: only for {' and '.join(allowed)}, not {args.task}")
     if args.seeds < 1:
         raise UsageError(f"--seeds: must be at least 1, got {args.seeds}")
     if args.steps < 1:
         raise UsageError(f"--steps: must be at least 1, got {args.steps}")
+    if args.task in ("task2", "task3", "task4"):
+        return cmd_light_task(args)
     configs = _variant_configs(args)
     out = Path(args.out) if args.out else None
     if out is not None and out.exists() and not out.is_dir():

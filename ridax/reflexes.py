@@ -169,6 +169,13 @@ def _peripheral_side(senses, detect):
     return left | right, side
 
 
+#: How a light RI moves the vehicle (static): "replace" its action with a quarter turn
+#: (LF or RF) toward or away from the light; "nudge" the DA's own action one heading unit
+#: that way (7.5.2: "the RI only jogs the vehicle controls", so a DA persisting in
+#: turning the other way still turns, one unit less).
+JOGS = ("replace", "nudge")
+
+
 @dataclasses.dataclass(frozen=True)
 class _LightReflex:
     """What the light RIs share: they act on light seen by the peripheral sensors L0, L4."""
@@ -177,12 +184,14 @@ class _LightReflex:
     detect: float = 0.0
     reward: float = 1.0
     punishment: float = -1.0
+    jog: str = "replace"
     name: str = "light"
     n_noise = 0
     needs_light = True
 
     def __post_init__(self):
         _validate.integer(f"reflex {self.name}.rank", self.rank, lo=1)
+        _validate.choice(f"reflex {self.name}.jog", self.jog, JOGS)
         _validate.number(f"reflex {self.name}.detect", self.detect, 0.0, 1.0)
         _validate.number(f"reflex {self.name}.reward", self.reward, -1e6, 1e6)
         _validate.number(f"reflex {self.name}.punishment", self.punishment, -1e6, 1e6)
@@ -190,6 +199,12 @@ class _LightReflex:
     def params(self) -> LightParams:
         return LightParams(detect=jnp.float32(self.detect), reward=jnp.float32(self.reward),
                            punishment=jnp.float32(self.punishment))
+
+    def _jogged(self, da_action, direction):
+        """The action after a jog one heading unit in `direction` (-1 left, +1 right)."""
+        if self.jog == "nudge":
+            return jnp.clip(da_action + direction, 0, len(ACTIONS) - 1).astype(jnp.int32)
+        return jnp.where(direction < 0, _LF, _RF).astype(jnp.int32)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -201,6 +216,7 @@ class LightSeekingReflex(_LightReflex):
     on the actuators and sends ``reward`` (+1); otherwise it jogs the vehicle and sends
     ``punishment`` (-1). App. D's 2-step buffer holds the signal until the learner uses it;
     here the engine delivers every reinforcement at the next step, which is that buffer.
+    ``jog`` (see ``JOGS``) chooses whether the jog replaces the DA's action or nudges it.
     """
 
     def init(self):
@@ -209,7 +225,7 @@ class LightSeekingReflex(_LightReflex):
     def propose(self, params: LightParams, state, senses, da_action, u):
         seen, side = _peripheral_side(senses, params.detect)
         already = jnp.asarray(_TURN_SIGN)[da_action] == side
-        jog = jnp.where(side < 0, _LF, _RF).astype(jnp.int32)
+        jog = self._jogged(da_action, side)
         proposal = Proposal(
             active=seen,
             action=jnp.where(already, da_action, jog).astype(jnp.int32),
@@ -225,17 +241,30 @@ class AvoidState:
     steps: jnp.ndarray  # int32 [], steps seen so far (the first two have no history)
 
 
+#: What the light-avoiding RI reinforces (static). "light-change" (App. D, vehicle 3): the
+#: light reading over 2 time steps, whoever moved; "own-move" (7.6.2: "positive reinforcement
+#: is employed if the vehicle moves away from detected light on its own"): vehicle 2's policy
+#: reversed, +1 when the DA was already turning away from peripheral light, -1 when jogged.
+AVOID_REINFORCEMENTS = ("light-change", "own-move")
+
+
 @dataclasses.dataclass(frozen=True)
 class LightAvoidingReflex(_LightReflex):
     """The light-avoiding RI of vehicle 3 (7.6.2, App. D).
 
     Jogs the vehicle away from light detected by L0 or L4 unless the DA is already turning
-    away. Its reinforcement is measured over 2 time steps: ``reward`` (+1) if the light
-    reading (the ring's total intensity) fell, ``punishment`` (-1) if it rose, nothing if it
-    did not change.
+    away. With ``reinforce="light-change"`` (default) its reinforcement is measured over 2
+    time steps: ``reward`` (+1) if the light reading (the ring's total intensity) fell,
+    ``punishment`` (-1) if it rose, nothing if it did not change. With ``"own-move"`` it
+    reinforces the DA's own move as the light-seeking RI does, reversed.
     """
 
     name: str = "light-avoid"
+    reinforce: str = "light-change"
+
+    def __post_init__(self):
+        super().__post_init__()
+        _validate.choice(f"reflex {self.name}.reinforce", self.reinforce, AVOID_REINFORCEMENTS)
 
     def init(self) -> AvoidState:
         return AvoidState(history=jnp.zeros(2, jnp.float32), steps=jnp.int32(0))
@@ -243,14 +272,18 @@ class LightAvoidingReflex(_LightReflex):
     def propose(self, params: LightParams, state: AvoidState, senses, da_action, u):
         seen, side = _peripheral_side(senses, params.detect)
         already = jnp.asarray(_TURN_SIGN)[da_action] == -side
-        jog = jnp.where(side > 0, _LF, _RF).astype(jnp.int32)
-        total = senses["light_intensity"].sum()
-        change = jnp.where(state.steps >= 2, total - state.history[0], 0.0)
-        reinforcement = jnp.where(change < 0, params.reward, jnp.where(change > 0, params.punishment, 0.0))
         jogging = seen & ~already
+        total = senses["light_intensity"].sum()
+        if self.reinforce == "own-move":
+            active = seen
+            reinforcement = jnp.where(already, params.reward, params.punishment)
+        else:
+            change = jnp.where(state.steps >= 2, total - state.history[0], 0.0)
+            active = jogging | (change != 0)
+            reinforcement = jnp.where(change < 0, params.reward, jnp.where(change > 0, params.punishment, 0.0))
         proposal = Proposal(
-            active=jogging | (change != 0),
-            action=jnp.where(jogging, jog, da_action).astype(jnp.int32),
+            active=active,
+            action=jnp.where(jogging, self._jogged(da_action, -side), da_action).astype(jnp.int32),
             reinforcement=reinforcement.astype(jnp.float32),
             preempts=jogging,
         )

@@ -59,14 +59,14 @@ def _run(config, seeds, steps, learner=None):
     return engine.run(config, seeds=seeds, steps=steps, learner=learner)
 
 
-def task2_report(seeds, arena, load=None, leg_steps=tasks.LEG_STEPS):
-    vehicles = {"RIDA": tasks.task2(arena=arena, leg_steps=leg_steps),
-                "no-RI": tasks.task2(ri=False, arena=arena, leg_steps=leg_steps)}
+def task2_report(seeds, arena, load=None, leg_steps=tasks.LEG_STEPS, jog="replace"):
+    vehicles = {"RIDA": tasks.task2(arena=arena, leg_steps=leg_steps, jog=jog),
+                "no-RI": tasks.task2(ri=False, arena=arena, leg_steps=leg_steps, jog=jog)}
     steps = len(tasks.TABLE_7_1_STARTS) * leg_steps
     results = {name: _run(cfg, seeds, steps, load(cfg) if load else None) for name, cfg in vehicles.items()}
     lines = [f"Table 7-1: steps to find the light (cap {leg_steps}), collisions, collisions per step; "
              f"mean [95% CI] over {len(seeds)} seeds (thesis in parentheses)"]
-    summary = {"legs": [list(s) for s in tasks.TABLE_7_1_STARTS]}
+    summary = {"legs": [list(s) for s in tasks.TABLE_7_1_STARTS], "jog": jog}
     for name, result in results.items():
         found, hits = np.asarray(result.steps_to_light), np.asarray(result.leg_collisions)
         rows = []
@@ -92,8 +92,15 @@ def task2_report(seeds, arena, load=None, leg_steps=tasks.LEG_STEPS):
     return lines, summary, results
 
 
-def task3_report(seeds, arena, load=None, steps=100):
-    vehicles = {"RIDA": tasks.task3(arena=arena), "no-RI": tasks.task3(ri=False, arena=arena)}
+def task3_report(seeds, arena, load=None, steps=100, start=(3, 2, 7), jog="replace", reinforce="light-change",
+                 own_history=False):
+    """Task 3's report. ``own_history``: the no-RI vehicle starts from a DA trained on task 2
+    without RIs (each vehicle keeps its own history) instead of the RIDA vehicle's."""
+    if load and own_history:
+        raise ValueError("--load-da: a checkpoint holds one set of task-2 DAs; it cannot give each vehicle its own history")
+    readings = dict(arena=arena, start=start, jog=jog, reinforce=reinforce)
+    vehicles = {"RIDA": tasks.task3(**readings),
+                "no-RI": tasks.task3(ri=False, pretrained_with_ri=not own_history, **readings)}
     if load:  # start from loaded task-2 DAs instead of training them here
         vehicles = {k: v.replace(pretrain=()) for k, v in vehicles.items()}
     results = {name: _run(cfg, seeds, steps, load(cfg) if load else None) for name, cfg in vehicles.items()}
@@ -102,6 +109,8 @@ def task3_report(seeds, arena, load=None, steps=100):
                          statistic=lambda s: s[:, 0].mean() / max(s[:, 1].mean(), 1e-12), reps=1000, seed=0)
     rida = results["RIDA"]
     summary = {
+        "readings": {"start": None if start is None else list(start), "jog": jog, "reinforce": reinforce,
+                     "own_history": own_history, "steps": steps},
         "positive_per_10": {name: _stat(p) for name, p in positive.items()},
         "ratio_rida_over_no_ri": {"point": float(ratio[0]), "ci95": [float(ratio[1]), float(ratio[2])], "thesis": 2.0},
         "fig_7_14": {

@@ -55,22 +55,24 @@ LEG_STEPS = 400
 
 
 def task2(ri: bool = True, arena: arena_lib.Arena | None = None, learner: RRNN | None = None,
-          leg_steps: int = LEG_STEPS, goal_radius: int = 0) -> VehicleConfig:
+          leg_steps: int = LEG_STEPS, goal_radius: int = 0, jog: str = "replace") -> VehicleConfig:
     """Task 2 (7.5): avoid collisions and find the light, over Table 7-1's five legs.
 
     The task-1 DA gets the light ring as well as the sonar (30 inputs); the light-seeking RI
     (rank 1) is outranked by the collision RI (rank 2). A leg ends on the light's cell (within
     ``goal_radius``) or after ``leg_steps``. ``ri=False``: the same DA with no RI; it is
     reinforced as the light RI would have reinforced it (a critic) but nothing overrides it.
+    ``jog``: how the light RI moves the vehicle (``ridax.reflexes.JOGS``).
     Run it for ``5 * leg_steps`` steps so that every leg can finish.
     """
     base = dict(
         arena=arena or arena_lib.thesis(), learner=learner or RRNN(), da_inputs=("sonar", "light"),
         legs=TABLE_7_1_STARTS, leg_steps=leg_steps, goal_radius=goal_radius,
     )
+    light_ri = LightSeekingReflex(rank=1, jog=jog)
     if ri:
-        return VehicleConfig(name="task2", reflexes=(LightSeekingReflex(rank=1), CollisionReflex(rank=2)), **base)
-    return VehicleConfig(name="task2-no-ri", critics=(LightSeekingReflex(rank=1),), **base)
+        return VehicleConfig(name="task2", reflexes=(light_ri, CollisionReflex(rank=2)), **base)
+    return VehicleConfig(name="task2-no-ri", critics=(light_ri,), **base)
 
 
 #: Task 3 starts from a DA trained this many steps on task 2 (7.6.2).
@@ -78,21 +80,26 @@ TASK3_PRETRAIN_STEPS = 200
 
 
 def task3(ri: bool = True, arena: arena_lib.Arena | None = None, learner: RRNN | None = None,
-          start=(3, 2, 7), pretrain_steps: int = TASK3_PRETRAIN_STEPS) -> VehicleConfig:
+          start=(3, 2, 7), pretrain_steps: int = TASK3_PRETRAIN_STEPS, pretrained_with_ri: bool = True,
+          jog: str = "replace", reinforce: str = "light-change") -> VehicleConfig:
     """Task 3 (7.6): avoid the light and avoid collisions, starting from a task-2 DA.
 
-    Each seed's DA is first trained ``pretrain_steps`` steps on task 2 (RIDA), inside the same
-    compiled program. ``ri=True``: the light-avoiding RI (rank 1) under the collision RI;
-    ``ri=False``: the simple-reinforcement vehicle, reinforced by the light-avoiding policy
-    (a critic) with nothing overriding it.
+    Each seed's DA is first trained ``pretrain_steps`` steps on task 2, inside the same
+    compiled program: with its RIs (``pretrained_with_ri=True``, the default, so that both
+    vehicles start from the same DA), or as task 2's no-RI vehicle (``False``: each vehicle
+    keeps its own history). ``ri=True``: the light-avoiding RI (rank 1) under the collision
+    RI; ``ri=False``: the simple-reinforcement vehicle, reinforced by the light-avoiding policy
+    (a critic) with nothing overriding it. ``jog`` and ``reinforce`` choose the RI's readings
+    (``ridax.reflexes.JOGS``, ``ridax.reflexes.AVOID_REINFORCEMENTS``).
     """
     arena = arena or arena_lib.thesis()
     learner = learner or RRNN()
-    pretrain = ((task2(arena=arena, learner=learner), pretrain_steps),)
+    pretrain = ((task2(ri=pretrained_with_ri, arena=arena, learner=learner, jog=jog), pretrain_steps),)
     base = dict(arena=arena, learner=learner, da_inputs=("sonar", "light"), start=start, pretrain=pretrain)
+    light_ri = LightAvoidingReflex(rank=1, jog=jog, reinforce=reinforce)
     if ri:
-        return VehicleConfig(name="task3", reflexes=(LightAvoidingReflex(rank=1), CollisionReflex(rank=2)), **base)
-    return VehicleConfig(name="task3-no-ri", critics=(LightAvoidingReflex(rank=1),), **base)
+        return VehicleConfig(name="task3", reflexes=(light_ri, CollisionReflex(rank=2)), **base)
+    return VehicleConfig(name="task3-no-ri", critics=(light_ri,), **base)
 
 
 #: Task 4 (7.7): the instructor's training, the apprentice's training and performance phases.

@@ -57,6 +57,31 @@ def test_light_seeking_jogs_toward_a_peripheral_light(da_action, expect_action, 
     assert float(proposal.reinforcement) == expect_r
 
 
+@pytest.mark.parametrize("da_action,expect_action", [("L", "L"), ("LF", "LF"), ("F", "LF"), ("RF", "F"), ("R", "RF")])
+def test_a_nudging_light_ri_lets_a_persisting_da_turn_away(da_action, expect_action):
+    """7.5.2: the RI only jogs the controls, so a DA turning away still turns away, one unit less."""
+    ri = reflexes.LightSeekingReflex(jog="nudge")
+    proposal, _ = ri.propose(ri.params(), ri.init(), _senses(0.5, 0.0), jnp.int32(ACTIONS.index(da_action)), None)
+    assert int(proposal.action) == ACTIONS.index(expect_action)
+
+
+@pytest.mark.parametrize("da_action,expect_action,expect_r", [("L", "LF", -1.0), ("F", "RF", -1.0), ("RF", "RF", 1.0), ("R", "R", 1.0)])
+def test_light_avoiding_own_move_reinforces_the_das_move(da_action, expect_action, expect_r):
+    ri = reflexes.LightAvoidingReflex(reinforce="own-move", jog="nudge")
+    proposal, _ = ri.propose(ri.params(), ri.init(), _senses(0.5, 0.0), jnp.int32(ACTIONS.index(da_action)), None)
+    assert bool(proposal.active)
+    assert int(proposal.action) == ACTIONS.index(expect_action)
+    assert float(proposal.reinforcement) == expect_r
+    quiet, _ = ri.propose(ri.params(), ri.init(), _senses(0.0, 0.0), jnp.int32(2), None)
+    assert not bool(quiet.active)
+
+
+@pytest.mark.parametrize("kwargs,field", [({"jog": "shove"}, "jog"), ({"reinforce": "sometimes"}, "reinforce")])
+def test_an_unknown_light_ri_reading_is_refused(kwargs, field):
+    with pytest.raises(ValueError, match=field):
+        reflexes.LightAvoidingReflex(**kwargs)
+
+
 def test_light_seeking_is_quiet_without_peripheral_light():
     ri = reflexes.LightSeekingReflex()
     proposal, _ = ri.propose(ri.params(), ri.init(), _senses(0.0, 0.0), jnp.int32(2), None)

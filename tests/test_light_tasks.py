@@ -1,4 +1,4 @@
-"""Tasks 2 and 4 at modest sizes: the thesis's claims as significance tests, and trained DAs
+"""Tasks 2, 3 and 4 at modest sizes: the thesis's claims as significance tests, and trained DAs
 that persist (7.5, 7.7; issue: light, learned goal seeking and cascading instructors)."""
 
 import subprocess
@@ -40,6 +40,14 @@ def test_light_ri_activations_fall_while_positive_reinforcement_goes_on(task2_re
     assert stats.wilcoxon(later, early, alternative="less").pvalue < 0.01
     positive = np.asarray(rida.positive_per_bin)[:, 10:13].sum(1)
     assert positive.mean() > 2 * later.mean()
+
+
+def test_task3_light_ri_activations_dwindle():
+    """Fig. 7-14: the light-avoiding RI jogs less and less as the task-2 DA learns to avoid the light."""
+    result = ridax.run(tasks.task3(), seeds=128, steps=100, record="bins")
+    jogs = np.asarray(result.overrides_per_bin)[:, :, 1]
+    early, late = jogs[:, :3].sum(1), jogs[:, -3:].sum(1)
+    assert stats.wilcoxon(late, early, alternative="less").pvalue < 0.01
 
 
 def test_steps_to_light_is_the_cap_where_the_light_was_not_found(task2_results):
@@ -100,6 +108,17 @@ def test_cli_refuses_a_bad_checkpoint_with_exit_2(tmp_path):
     assert proc.returncode == 2
     assert len(proc.stderr.strip().splitlines()) == 1 and "Traceback" not in proc.stderr
     assert not out.exists()
+
+
+@pytest.mark.parametrize("args,flag", [(["task1", "--reinforce", "own-move"], "--reinforce"),
+                                       (["task4", "--jog", "nudge"], "--jog"),
+                                       (["task2", "--own-history"], "--own-history")])
+def test_cli_refuses_a_reading_flag_for_another_task(tmp_path, args, flag):
+    out = tmp_path / "out"
+    proc = subprocess.run([sys.executable, "-m", "ridax", "run", *args, "--seeds", "4", "--out", str(out)],
+                          capture_output=True, text=True)
+    assert proc.returncode == 2 and flag in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1 and not out.exists()
 
 
 def test_offline_training_teaches_the_perceptron_too():
