@@ -56,12 +56,12 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--save-da", default=None, metavar="FILE", help="save the trained DAs (RIDA vehicle) to FILE")
     run.add_argument("--load-da", default=None, metavar="FILE",
                      help="start the DAs from FILE (tasks 1-3; task 3 then skips its task-2 training)")
-    run.add_argument("--jog", choices=("replace", "nudge"), default=None,
-                     help="tasks 2, 3: the light RI replaces the DA's action with a quarter turn (default) "
-                          "or nudges it one heading unit")
-    run.add_argument("--reinforce", choices=("light-change", "own-move"), default=None,
-                     help="task 3: the light-avoiding RI reinforces the light change over 2 steps (default) "
-                          "or the DA's own move")
+    run.add_argument("--jog", choices=("nudge", "replace"), default=None,
+                     help="tasks 2, 3: the light RI nudges the DA's action one heading unit (default) "
+                          "or replaces it with a quarter turn")
+    run.add_argument("--reinforce", choices=("own-move", "light-change"), default=None,
+                     help="task 3: the light-avoiding RI reinforces the DA's own move (default) "
+                          "or the light change over 2 steps")
     run.add_argument("--own-history", action="store_true",
                      help="task 3: the no-RI vehicle starts from a DA trained on task 2 without RIs")
     cmp = sub.add_parser(
@@ -181,28 +181,35 @@ def _write_outputs(out: Path, args, runs, summaries):
     import ridax
     import jax
 
-    out.mkdir(parents=True, exist_ok=True)
     record = {
         "task": args.task, "no_ri": args.no_ri, "seeds": args.seeds, "steps": args.steps,
         "arena": runs[0][1].arena.name, "sustain": args.sustain,
         "versions": {"ridax": ridax.__version__, "jax": jax.__version__},
         "variants": summaries,
     }
-    _io.atomic_write(out / "summary.json", lambda f: f.write(json.dumps(record, indent=2).encode()))
-    for label, config, result in runs:
-        arrays = {
-            "seeds": np.asarray(result.seeds), "collisions": np.asarray(result.collisions),
-            "winner": np.asarray(result.winner), "reinforcement": np.asarray(result.reinforcement),
-            "collisions_per_bin": np.asarray(result.collisions_per_bin), "poses": np.asarray(result.poses),
-        }
-        _io.atomic_write(out / f"{label}.npz", lambda f, a=arrays: np.savez_compressed(f, **a))
-        poses = arrays["poses"][0].astype(np.int64)
+    with _io.staged_directory(out) as stage:
+        _io.atomic_write(stage / "summary.json", lambda f: f.write(json.dumps(record, indent=2).encode()))
+        for label, config, result in runs:
+            _write_vehicle(stage, label, config.arena, result)
+        curves = {label: np.asarray(result.collisions_per_bin) for label, _, result in runs}
+        plot_learning_curves(curves, stage / "collisions_per_10.png", title=f"{args.task}: {args.seeds} seeds")
+
+
+def _write_vehicle(out: Path, label: str, arena, result) -> None:
+    """LABEL.npz (every per-seed array of the result) and a GIF of its first seed."""
+    from ridax import _io, playback
+
+    arrays = {field: np.asarray(value) for field, value in vars(result).items()
+              if field != "final" and value is not None}
+    _io.atomic_write(out / f"{label}.npz", lambda f: np.savez_compressed(f, **arrays))
+    if "poses" in arrays:
+        steps = int((arrays["winner"][0] >= 0).sum())  # a legs protocol's vehicle stops after its last leg (-1)
+        poses = arrays["poses"][0, : steps + 1].astype(np.int64)
         playback.save_gif(
-            out / f"{label}_seed{int(arrays['seeds'][0])}.gif", config.arena.walls, poses[:, 0], poses[:, 1],
-            poses[:, 2], collided=arrays["collisions"][0], winner=arrays["winner"][0], light=config.arena.light,
+            out / f"{label}_seed{int(arrays['seeds'][0])}.gif", arena.walls, poses[:, 0], poses[:, 1],
+            poses[:, 2], collided=arrays["collisions"][0, :steps], winner=arrays["winner"][0, :steps],
+            light=arena.light,
         )
-    curves = {label: np.asarray(result.collisions_per_bin) for label, _, result in runs}
-    plot_learning_curves(curves, out / "collisions_per_10.png", title=f"{args.task}: {args.seeds} seeds")
 
 
 def cmd_light_task(args) -> int:
@@ -212,6 +219,8 @@ def cmd_light_task(args) -> int:
     seeds = engine.seeds_array(args.seeds)
     if args.save_da and Path(args.save_da).is_dir():
         raise UsageError(f"--save-da: {args.save_da} is a directory")
+    if args.out and Path(args.out).exists() and not Path(args.out).is_dir():
+        raise UsageError(f"--out: {args.out} exists and is not a directory")
     load = None
     if args.load_da:
         if args.task == "task4":
@@ -238,10 +247,17 @@ def cmd_light_task(args) -> int:
         reports.save_da(args.save_da, config, results[first_label])
         print(f"wrote {args.save_da}")
     if args.out:
+        from ridax.plots import plot_learning_curves
+
         out = Path(args.out)
-        out.mkdir(parents=True, exist_ok=True)
-        _io.atomic_write(out / "summary.json", lambda f: f.write(json.dumps(summary, indent=2).encode()))
-        print(f"wrote {out}/summary.json")
+        with _io.staged_directory(out) as stage:
+            _io.atomic_write(stage / "summary.json", lambda f: f.write(json.dumps(summary, indent=2).encode()))
+            for label, result in results.items():
+                _write_vehicle(stage, label, arena, result)
+            for name, (curves, ylabel, title) in reports.figures(args.task, results).items():
+                plot_learning_curves(curves, stage / name, ylabel=ylabel, title=f"{title}, {len(seeds)} seeds")
+        print(f"wrote {out}/summary.json, per-seed arrays (.npz), GIFs and "
+              f"{', '.join(reports.figures(args.task, results))}")
     return 0
 
 

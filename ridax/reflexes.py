@@ -169,10 +169,10 @@ def _peripheral_side(senses, detect):
     return left | right, side
 
 
-#: How a light RI moves the vehicle (static): "replace" its action with a quarter turn
-#: (LF or RF) toward or away from the light; "nudge" the DA's own action one heading unit
-#: that way (7.5.2: "the RI only jogs the vehicle controls", so a DA persisting in
-#: turning the other way still turns, one unit less).
+#: How a light RI moves the vehicle (static): "nudge" (default) the DA's own action one
+#: heading unit toward or away from the light (7.5.2: "if the DA persists in attempting to
+#: move away from the light it can since the RI only jogs the vehicle controls"), or
+#: "replace" it with a quarter turn (LF or RF) that way.
 JOGS = ("replace", "nudge")
 
 
@@ -184,7 +184,7 @@ class _LightReflex:
     detect: float = 0.0
     reward: float = 1.0
     punishment: float = -1.0
-    jog: str = "replace"
+    jog: str = "nudge"
     name: str = "light"
     n_noise = 0
     needs_light = True
@@ -212,11 +212,12 @@ class LightSeekingReflex(_LightReflex):
     """The light-seeking RI of vehicle 2 (7.5.1, App. D).
 
     When a peripheral light sensor (L0 or L4) detects light it jogs the vehicle one heading
-    unit toward it (LF or RF). If the DA was already turning that way the RI changes nothing
-    on the actuators and sends ``reward`` (+1); otherwise it jogs the vehicle and sends
-    ``punishment`` (-1). App. D's 2-step buffer holds the signal until the learner uses it;
-    here the engine delivers every reinforcement at the next step, which is that buffer.
-    ``jog`` (see ``JOGS``) chooses whether the jog replaces the DA's action or nudges it.
+    unit toward it: by default it nudges the DA's action (F becomes LF, R becomes RF for a
+    light on the left); ``jog="replace"`` turns LF or RF instead (``JOGS``). If the DA was
+    already turning that way the RI changes nothing on the actuators and sends ``reward``
+    (+1); otherwise it jogs the vehicle and sends ``punishment`` (-1). App. D's 2-step buffer
+    holds the signal until the learner uses it; here the engine delivers every reinforcement
+    at the next step, which is that buffer.
     """
 
     def init(self):
@@ -241,11 +242,13 @@ class AvoidState:
     steps: jnp.ndarray  # int32 [], steps seen so far (the first two have no history)
 
 
-#: What the light-avoiding RI reinforces (static). "light-change" (App. D, vehicle 3): the
-#: light reading over 2 time steps, whoever moved; "own-move" (7.6.2: "positive reinforcement
-#: is employed if the vehicle moves away from detected light on its own"): vehicle 2's policy
-#: reversed, +1 when the DA was already turning away from peripheral light, -1 when jogged.
-AVOID_REINFORCEMENTS = ("light-change", "own-move")
+#: What the light-avoiding RI reinforces (static). "own-move" (default; 7.6.2: the RI is "to
+#: punish a DA which attempts to move towards it of its own accord. Positive reinforcement is
+#: employed if the vehicle moves away from detected light on its own"): vehicle 2's policy
+#: reversed, +1 when the DA was already turning away from peripheral light, -1 when it had to
+#: be jogged. "light-change" (App. D, vehicle 3, read literally): the sign of the fall in the
+#: light reading over 2 time steps, whoever moved, so a jog is rewarded two steps later.
+AVOID_REINFORCEMENTS = ("own-move", "light-change")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -253,14 +256,15 @@ class LightAvoidingReflex(_LightReflex):
     """The light-avoiding RI of vehicle 3 (7.6.2, App. D).
 
     Jogs the vehicle away from light detected by L0 or L4 unless the DA is already turning
-    away. With ``reinforce="light-change"`` (default) its reinforcement is measured over 2
-    time steps: ``reward`` (+1) if the light reading (the ring's total intensity) fell,
-    ``punishment`` (-1) if it rose, nothing if it did not change. With ``"own-move"`` it
-    reinforces the DA's own move as the light-seeking RI does, reversed.
+    away. With ``reinforce="own-move"`` (default) it reinforces the DA's own move as the
+    light-seeking RI does, reversed: ``reward`` (+1) if the DA was already turning away,
+    ``punishment`` (-1) if it had to be jogged. With ``"light-change"`` its reinforcement is
+    measured over 2 time steps: ``reward`` if the light reading (the ring's total intensity)
+    fell, ``punishment`` if it rose, nothing if it did not change.
     """
 
     name: str = "light-avoid"
-    reinforce: str = "light-change"
+    reinforce: str = "own-move"
 
     def __post_init__(self):
         super().__post_init__()

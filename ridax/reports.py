@@ -22,9 +22,9 @@ def _stat(x) -> dict:
     return {"mean": float(mean), "ci95": [float(lo), float(hi)]}
 
 
-def _fmt(stat: dict) -> str:
+def _fmt(stat: dict, digits: int = 1) -> str:
     lo, hi = stat["ci95"]
-    return f"{stat['mean']:7.1f} [{lo:7.1f}, {hi:7.1f}]"
+    return f"{stat['mean']:7.{digits}f} [{lo:7.{digits}f}, {hi:7.{digits}f}]"
 
 
 def da_metadata(config: engine.VehicleConfig) -> dict:
@@ -59,7 +59,7 @@ def _run(config, seeds, steps, learner=None):
     return engine.run(config, seeds=seeds, steps=steps, learner=learner)
 
 
-def task2_report(seeds, arena, load=None, leg_steps=tasks.LEG_STEPS, jog="replace"):
+def task2_report(seeds, arena, load=None, leg_steps=tasks.LEG_STEPS, jog="nudge"):
     vehicles = {"RIDA": tasks.task2(arena=arena, leg_steps=leg_steps, jog=jog),
                 "no-RI": tasks.task2(ri=False, arena=arena, leg_steps=leg_steps, jog=jog)}
     steps = len(tasks.TABLE_7_1_STARTS) * leg_steps
@@ -92,7 +92,7 @@ def task2_report(seeds, arena, load=None, leg_steps=tasks.LEG_STEPS, jog="replac
     return lines, summary, results
 
 
-def task3_report(seeds, arena, load=None, steps=100, start=(3, 2, 7), jog="replace", reinforce="light-change",
+def task3_report(seeds, arena, load=None, steps=100, start=(3, 2, 7), jog="nudge", reinforce="own-move",
                  own_history=False):
     """Task 3's report. ``own_history``: the no-RI vehicle starts from a DA trained on task 2
     without RIs (each vehicle keeps its own history) instead of the RIDA vehicle's."""
@@ -119,8 +119,10 @@ def task3_report(seeds, arena, load=None, steps=100, start=(3, 2, 7), jog="repla
             "collision_ri_activations_per_10": np.asarray(rida.overrides_per_bin)[:, :, 2].mean(0).round(3).tolist(),
         },
     }
-    lines = [f"positive reinforcement per 10 steps over {steps} steps, mean [95% CI]:"]
-    lines += [f"  {name:<6} {_fmt(summary['positive_per_10'][name])}" for name in positive]
+    lines = [f"readings: jog {jog}, reinforce {reinforce}, start {start}, no-RI's task-2 DA "
+             f"{'its own (no RI)' if own_history else 'the RIDA one'}",
+             f"positive reinforcement per 10 steps over {steps} steps, mean [95% CI]:"]
+    lines += [f"  {name:<6} {_fmt(summary['positive_per_10'][name], 2)}" for name in positive]
     lines.append(f"  RIDA / no-RI = {ratio[0]:.2f} [{ratio[1]:.2f}, {ratio[2]:.2f}] (thesis: about 2)")
     fig = summary["fig_7_14"]
     lines.append("fig. 7-14, RIDA per 10 steps: positive / light-RI / collision-RI activations")
@@ -155,6 +157,31 @@ def task4_report(seeds, arena, load=None, training_steps=tasks.TASK4_TRAINING_ST
         "  collisions per 10 steps (fig. 7-17): " + " ".join(f"{c:.2f}" for c in summary["performance_collisions_per_10"]),
     ]
     return lines, summary, results
+
+
+def figures(task: str, results: dict) -> dict:
+    """The thesis's figures for a light task's `results` (a report's third value):
+    PNG file name -> (curves {name: [seeds, bins]}, y label, title)."""
+    per_10 = "per 10 steps"
+    if task == "task2":
+        rida = results["RIDA"]
+        return {"fig_7_12.png": ({"light-RI activations": np.asarray(rida.overrides_per_bin)[:, :, 1],
+                                  "positive reinforcement": np.asarray(rida.positive_per_bin)},
+                                 per_10, "task 2, RIDA: light-RI activations and positive reinforcement (fig. 7-12)")}
+    if task == "task3":
+        rida, no_ri = results["RIDA"], results["no-RI"]
+        return {"fig_7_14.png": ({"positive reinforcement, RIDA": np.asarray(rida.positive_per_bin),
+                                  "positive reinforcement, no-RI": np.asarray(no_ri.positive_per_bin),
+                                  "light-RI activations, RIDA": np.asarray(rida.overrides_per_bin)[:, :, 1],
+                                  "collision-RI activations, RIDA": np.asarray(rida.overrides_per_bin)[:, :, 2]},
+                                 per_10, "task 3: positive reinforcement and RI activations (fig. 7-14)")}
+    if task == "task4":
+        return {"fig_7_16.png": ({"perceptron collisions, training": np.asarray(results["training"].collisions_per_bin)},
+                                 f"collisions {per_10}", "task 4, training phase (fig. 7-16)"),
+                "fig_7_17.png": ({"taught perceptron": np.asarray(results["performance"].collisions_per_bin),
+                                  "untaught perceptron": np.asarray(results["untaught"].collisions_per_bin)},
+                                 f"collisions {per_10}", "task 4, performance phase, no RI (fig. 7-17)")}
+    raise ValueError(f"task: no figures for {task!r}; light tasks are {', '.join(LIGHT_TASKS)}")
 
 
 REPORTS = {"task2": task2_report, "task3": task3_report, "task4": task4_report}

@@ -55,7 +55,7 @@ LEG_STEPS = 400
 
 
 def task2(ri: bool = True, arena: arena_lib.Arena | None = None, learner: RRNN | None = None,
-          leg_steps: int = LEG_STEPS, goal_radius: int = 0, jog: str = "replace") -> VehicleConfig:
+          leg_steps: int = LEG_STEPS, goal_radius: int = 0, jog: str = "nudge") -> VehicleConfig:
     """Task 2 (7.5): avoid collisions and find the light, over Table 7-1's five legs.
 
     The task-1 DA gets the light ring as well as the sonar (30 inputs); the light-seeking RI
@@ -81,7 +81,7 @@ TASK3_PRETRAIN_STEPS = 200
 
 def task3(ri: bool = True, arena: arena_lib.Arena | None = None, learner: RRNN | None = None,
           start=(3, 2, 7), pretrain_steps: int = TASK3_PRETRAIN_STEPS, pretrained_with_ri: bool = True,
-          jog: str = "replace", reinforce: str = "light-change") -> VehicleConfig:
+          jog: str = "nudge", reinforce: str = "own-move") -> VehicleConfig:
     """Task 3 (7.6): avoid the light and avoid collisions, starting from a task-2 DA.
 
     Each seed's DA is first trained ``pretrain_steps`` steps on task 2, inside the same

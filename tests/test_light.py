@@ -50,7 +50,7 @@ def _senses(left, right):
 
 @pytest.mark.parametrize("da_action,expect_action,expect_r", [("L", "L", 1.0), ("LF", "LF", 1.0), ("F", "LF", -1.0), ("R", "LF", -1.0)])
 def test_light_seeking_jogs_toward_a_peripheral_light(da_action, expect_action, expect_r):
-    ri = reflexes.LightSeekingReflex()
+    ri = reflexes.LightSeekingReflex(jog="replace")
     proposal, _ = ri.propose(ri.params(), ri.init(), _senses(0.5, 0.0), jnp.int32(ACTIONS.index(da_action)), None)
     assert bool(proposal.active)
     assert int(proposal.action) == ACTIONS.index(expect_action)
@@ -89,7 +89,7 @@ def test_light_seeking_is_quiet_without_peripheral_light():
 
 
 def test_light_avoiding_reinforces_the_change_over_two_steps():
-    ri = reflexes.LightAvoidingReflex()
+    ri = reflexes.LightAvoidingReflex(reinforce="light-change")
     state, params = ri.init(), ri.params()
     rs = []
     for total in (0.9, 0.9, 0.5, 0.5, 0.5, 0.8):  # light readings on L2 only: no jogging

@@ -42,6 +42,14 @@ def test_light_ri_activations_fall_while_positive_reinforcement_goes_on(task2_re
     assert positive.mean() > 2 * later.mean()
 
 
+def test_task3_rida_earns_positive_reinforcement_more_often_than_no_ri():
+    """7.6.3: the RIDA vehicle's positive-reinforcement rate exceeds the simple-reinforcement
+    vehicle's (thesis: about twice; here about 1.4 times, README "Tasks 2, 3 and 4")."""
+    positive = {ri: np.asarray(ridax.run(tasks.task3(ri=ri), seeds=1024, steps=100, record="bins")
+                               .positive_per_bin).sum(1) for ri in (True, False)}
+    assert stats.mannwhitneyu(positive[True], positive[False], alternative="greater").pvalue < 0.01
+
+
 def test_task3_light_ri_activations_dwindle():
     """Fig. 7-14: the light-avoiding RI jogs less and less as the task-2 DA learns to avoid the light."""
     result = ridax.run(tasks.task3(), seeds=128, steps=100, record="bins")
@@ -108,6 +116,24 @@ def test_cli_refuses_a_bad_checkpoint_with_exit_2(tmp_path):
     assert proc.returncode == 2
     assert len(proc.stderr.strip().splitlines()) == 1 and "Traceback" not in proc.stderr
     assert not out.exists()
+
+
+def test_cli_writes_a_light_tasks_arrays_gifs_and_figures(tmp_path):
+    from PIL import Image
+
+    out = tmp_path / "out"
+    proc = subprocess.run([sys.executable, "-m", "ridax", "run", "task4", "--seeds", "3", "--out", str(out)],
+                          capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    names = sorted(p.name for p in out.iterdir())
+    assert names == sorted(["summary.json", "fig_7_16.png", "fig_7_17.png"]
+                           + [f"{v}{ext}" for v in ("training", "performance", "untaught") for ext in (".npz", "_seed0.gif")])
+    with np.load(out / "performance.npz") as arrays:
+        assert arrays["collisions_per_bin"].shape == (3, tasks.TASK4_PERFORMANCE_STEPS // 10)
+        assert arrays["poses"].shape == (3, tasks.TASK4_PERFORMANCE_STEPS + 1, 3)
+    with Image.open(out / "training_seed0.gif") as gif:
+        assert gif.n_frames == tasks.TASK4_TRAINING_STEPS + 1
+    assert (out / "fig_7_17.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 @pytest.mark.parametrize("args,flag", [(["task1", "--reinforce", "own-move"], "--reinforce"),
