@@ -49,11 +49,19 @@ def _parser() -> argparse.ArgumentParser:
                      "task2: find the light (Table 7-1); task3: avoid the light; task4: the cascade")
     run.add_argument("--no-ri", action="store_true", help="run only the vehicle without reflexive instructors")
     run.add_argument("--seeds", type=int, default=256, help="number of seeds (0..N-1), default 256")
-    run.add_argument("--steps", type=int, default=100, help="time steps per vehicle, default 100 (the thesis)")
+    run.add_argument("--steps", type=int, default=None,
+                     help="time steps per vehicle, default 100 (the thesis); task4: the whole run, training "
+                          "then performance, default 300; task2 runs its legs (--leg-steps)")
+    run.add_argument("--leg-steps", type=int, default=None,
+                     help="task2: the step cap of each of Table 7-1's five legs, default 400")
+    run.add_argument("--performance-steps", type=int, default=None,
+                     help="task4: the last steps of the run, with no RI (the performance phase), default 100")
     run.add_argument("--arena", default=None, help="an ASCII map file (default: the thesis arena)")
-    run.add_argument("--sustain", type=int, default=1, help="steps the collision RI keeps control, default 1")
+    run.add_argument("--sustain", type=int, default=None, help="task0, task1: steps the collision RI keeps control, default 1")
     run.add_argument("--out", default=None, help="directory for summary.json, per-seed arrays (.npz) and pictures")
-    run.add_argument("--save-da", default=None, metavar="FILE", help="save the trained DAs (RIDA vehicle) to FILE")
+    run.add_argument("--save-da", default=None, metavar="FILE",
+                     help="save the trained DAs to FILE (tasks 1, 2: the RIDA vehicle's; 3: RIDA's after task 3; "
+                          "4: the perceptrons after training)")
     run.add_argument("--load-da", default=None, metavar="FILE",
                      help="start the DAs from FILE (tasks 1-3; task 3 then skips its task-2 training)")
     run.add_argument("--jog", choices=("nudge", "replace"), default=None,
@@ -232,6 +240,10 @@ def cmd_light_task(args) -> int:
         load = lambda config: reports.load_da(path, config, seeds)  # noqa: E731
         load(reports.REPORTS_CONFIG[args.task](arena))  # fail before any run
     kwargs = {"steps": args.steps} if args.task == "task3" else {}
+    if args.task == "task2" and args.leg_steps is not None:
+        kwargs["leg_steps"] = args.leg_steps
+    if args.task == "task4":
+        kwargs = {"training_steps": args.steps - args.performance_steps, "performance_steps": args.performance_steps}
     if args.jog is not None:
         kwargs["jog"] = args.jog
     if args.reinforce is not None:
@@ -263,33 +275,70 @@ def cmd_light_task(args) -> int:
 
 def cmd_run(args) -> int:
     import ridax
+    from ridax import tasks as tasks_lib
 
     for flag, value, allowed in (("--jog", args.jog, ("task2", "task3")), ("--reinforce", args.reinforce, ("task3",)),
-                                 ("--own-history", args.own_history or None, ("task3",))):
+                                 ("--own-history", args.own_history or None, ("task3",)),
+                                 ("--leg-steps", args.leg_steps, ("task2",)),
+                                 ("--performance-steps", args.performance_steps, ("task4",)),
+                                 ("--steps", args.steps, ("task0", "task1", "task3", "task4")),
+                                 ("--sustain", args.sustain, ("task0", "task1")),
+                                 ("--no-ri", args.no_ri or None, ("task0", "task1"))):
         if value is not None and args.task not in allowed:
             raise UsageError(f"{flag}: only for {' and '.join(allowed)}, not {args.task}")
     if args.seeds < 1:
         raise UsageError(f"--seeds: must be at least 1, got {args.seeds}")
+    if args.sustain is None:
+        args.sustain = 1
+    if args.steps is None:
+        args.steps = tasks_lib.TASK4_TRAINING_STEPS + tasks_lib.TASK4_PERFORMANCE_STEPS if args.task == "task4" else 100
     if args.steps < 1:
         raise UsageError(f"--steps: must be at least 1, got {args.steps}")
+    if args.task == "task4":
+        performance = tasks_lib.TASK4_PERFORMANCE_STEPS if args.performance_steps is None else args.performance_steps
+        if performance < 1:
+            raise UsageError(f"--performance-steps: must be at least 1, got {performance}")
+        if performance >= args.steps:
+            raise UsageError(f"--performance-steps: the performance phase ({performance} steps) must be shorter "
+                             f"than the run (--steps {args.steps}), which starts with the training phase")
+        args.performance_steps = performance
+    if args.task == "task2" and args.leg_steps is not None and args.leg_steps < 1:
+        raise UsageError(f"--leg-steps: must be at least 1, got {args.leg_steps}")
     if args.task in ("task2", "task3", "task4"):
         return cmd_light_task(args)
+    if args.task == "task0" and (args.save_da or args.load_da):
+        raise UsageError(f"{'--save-da' if args.save_da else '--load-da'}: task0's vehicle has no learning DA")
+    if args.save_da and Path(args.save_da).is_dir():
+        raise UsageError(f"--save-da: {args.save_da} is a directory")
     configs = _variant_configs(args)
     out = Path(args.out) if args.out else None
     if out is not None and out.exists() and not out.is_dir():
         raise UsageError(f"--out: {out} exists and is not a directory")
+    learners = {}
+    if args.load_da:
+        from ridax import engine, reports
+
+        seeds = engine.seeds_array(args.seeds)
+        learners = {label: reports.load_da(args.load_da, config, seeds)  # fails before any run
+                    for label, config, _ in configs if config.learner.name == "rrnn"}
 
     runs, summaries = [], {}
     print(f"ridax run {args.task}: {args.seeds} seeds x {args.steps} steps, arena {configs[0][1].arena.name!r}")
     print(f"{'vehicle':<9} {'collisions/100 [95% CI]':<28} {'first third':<26} {'last third':<26} thesis/100")
     for label, config, thesis in configs:
-        result = ridax.run(config, seeds=args.seeds, steps=args.steps)
+        result = ridax.run(config, seeds=args.seeds, steps=args.steps, learner=learners.get(label))
         summary = _summary(result, args.steps)
         summary["thesis_collisions_per_100"] = thesis
         summaries[label] = summary
         runs.append((label, config, result))
         print(f"{label:<9} {_fmt(summary['collisions_per_100']):<28} {_fmt(summary['first_third']):<26} "
               f"{_fmt(summary['last_third']):<26} {thesis if thesis is not None else '-'}")
+    if args.save_da:
+        from ridax import reports
+
+        label, config, result = next((l, c, r) for l, c, r in runs if c.learner.name == "rrnn")
+        reports.save_da(args.save_da, config, result)
+        print(f"wrote {args.save_da} (the {label} vehicle's DAs)")
     if out is not None:
         _write_outputs(out, args, runs, summaries)
         print(f"wrote {out}/summary.json, per-seed arrays (.npz), GIFs and collisions_per_10.png")

@@ -122,24 +122,29 @@ def test_cli_writes_a_light_tasks_arrays_gifs_and_figures(tmp_path):
     from PIL import Image
 
     out = tmp_path / "out"
-    proc = subprocess.run([sys.executable, "-m", "ridax", "run", "task4", "--seeds", "3", "--out", str(out)],
-                          capture_output=True, text=True)
+    proc = subprocess.run([sys.executable, "-m", "ridax", "run", "task4", "--seeds", "3", "--steps", "150",
+                           "--performance-steps", "50", "--out", str(out)], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     names = sorted(p.name for p in out.iterdir())
     assert names == sorted(["summary.json", "fig_7_16.png", "fig_7_17.png"]
                            + [f"{v}{ext}" for v in ("training", "performance", "untaught") for ext in (".npz", "_seed0.gif")])
     with np.load(out / "performance.npz") as arrays:
-        assert arrays["collisions_per_bin"].shape == (3, tasks.TASK4_PERFORMANCE_STEPS // 10)
-        assert arrays["poses"].shape == (3, tasks.TASK4_PERFORMANCE_STEPS + 1, 3)
+        assert arrays["collisions_per_bin"].shape == (3, 5)
+        assert arrays["poses"].shape == (3, 51, 3)
     with Image.open(out / "training_seed0.gif") as gif:
-        assert gif.n_frames == tasks.TASK4_TRAINING_STEPS + 1
+        assert gif.n_frames == 101
     assert (out / "fig_7_17.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 @pytest.mark.parametrize("args,flag", [(["task1", "--reinforce", "own-move"], "--reinforce"),
                                        (["task4", "--jog", "nudge"], "--jog"),
-                                       (["task2", "--own-history"], "--own-history")])
-def test_cli_refuses_a_reading_flag_for_another_task(tmp_path, args, flag):
+                                       (["task2", "--own-history"], "--own-history"),
+                                       (["task2", "--steps", "50"], "--steps"),
+                                       (["task3", "--no-ri"], "--no-ri"),
+                                       (["task4", "--sustain", "2"], "--sustain"),
+                                       (["task4", "--steps", "100", "--performance-steps", "100"], "--performance-steps"),
+                                       (["task3", "--leg-steps", "10"], "--leg-steps")])
+def test_cli_refuses_a_flag_that_does_not_fit_the_task(tmp_path, args, flag):
     out = tmp_path / "out"
     proc = subprocess.run([sys.executable, "-m", "ridax", "run", *args, "--seeds", "4", "--out", str(out)],
                           capture_output=True, text=True)

@@ -1,0 +1,68 @@
+"""`ridax run` for tasks 0 and 1: outputs, trained-DA files and bad input (README, "Command line")."""
+
+import json
+
+import numpy as np
+import pytest
+
+from ridax.cli import main
+
+ARGS = ["run", "task1", "--seeds", "3", "--steps", "30"]
+
+
+def run_cli(argv, capsys):
+    code = main(argv)
+    captured = capsys.readouterr()
+    return code, captured.out, captured.err
+
+
+def test_out_holds_the_summary_arrays_gifs_and_curves(tmp_path, capsys):
+    out = tmp_path / "out"
+    code, _, err = run_cli(ARGS + ["--out", str(out)], capsys)
+    assert code == 0, err
+    names = sorted(p.name for p in out.iterdir())
+    assert names == sorted(["summary.json", "collisions_per_10.png"]
+                           + [f"{v}{ext}" for v in ("RIDA", "RI-only", "DA-only") for ext in (".npz", "_seed0.gif")])
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["seeds"] == 3 and set(summary["variants"]) == {"RIDA", "RI-only", "DA-only"}
+    with np.load(out / "RIDA.npz") as arrays:
+        assert arrays["collisions"].shape == (3, 30) and arrays["poses"].shape == (3, 31, 3)
+
+
+def test_a_saved_da_starts_the_next_run(tmp_path, capsys):
+    path = tmp_path / "da.npz"
+    assert run_cli(ARGS + ["--save-da", str(path)], capsys)[0] == 0
+    fresh = tmp_path / "fresh"
+    loaded = tmp_path / "loaded"
+    assert run_cli(ARGS + ["--out", str(fresh)], capsys)[0] == 0
+    assert run_cli(ARGS + ["--load-da", str(path), "--out", str(loaded)], capsys)[0] == 0
+    with np.load(fresh / "DA-only.npz") as a, np.load(loaded / "DA-only.npz") as b:
+        assert not np.array_equal(a["poses"], b["poses"])  # the loaded DAs act otherwise
+    with np.load(fresh / "RI-only.npz") as a, np.load(loaded / "RI-only.npz") as b:
+        assert np.array_equal(a["poses"], b["poses"])  # no DA to load
+
+
+@pytest.mark.parametrize("extra,field", [
+    (["--seeds", "0"], "--seeds"),
+    (["--steps", "0"], "--steps"),
+    (["--sustain", "0"], "sustain"),
+    (["--load-da", "missing.npz"], "missing.npz"),
+])
+def test_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path, capsys, extra, field):
+    out = tmp_path / "out"
+    code, _, err = run_cli(ARGS + extra + ["--out", str(out)], capsys)
+    assert code == 2 and field in err and len(err.strip().splitlines()) == 1
+    assert not out.exists() and list(tmp_path.iterdir()) == []
+
+
+def test_task0_has_no_da_to_save(tmp_path, capsys):
+    code, _, err = run_cli(["run", "task0", "--seeds", "2", "--save-da", str(tmp_path / "da.npz")], capsys)
+    assert code == 2 and "--save-da" in err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_ragged_map_is_refused(tmp_path, capsys):
+    bad = tmp_path / "bad.txt"
+    bad.write_text("....\n..\n....\n")
+    code, _, err = run_cli(ARGS + ["--arena", str(bad)], capsys)
+    assert code == 2 and len(err.strip().splitlines()) == 1
