@@ -64,6 +64,9 @@ def _parser() -> argparse.ArgumentParser:
                           "4: the perceptrons after training)")
     run.add_argument("--load-da", default=None, metavar="FILE",
                      help="start the DAs from FILE (tasks 1-3; task 3 then skips its task-2 training)")
+    run.add_argument("--load-teacher", default=None, metavar="FILE",
+                     help="task4: the instructor is the task-1 DA in FILE (saved by ridax run task1 --save-da) "
+                          "instead of one trained 500 steps on task 1 in the run")
     run.add_argument("--jog", choices=("nudge", "replace"), default=None,
                      help="tasks 2, 3: the light RI nudges the DA's action one heading unit (default) "
                           "or replaces it with a quarter turn")
@@ -220,16 +223,50 @@ def _write_vehicle(out: Path, label: str, arena, result) -> None:
         )
 
 
+def _check_output_paths(args) -> None:
+    """--save-da and --out must be writable where they point, checked before anything runs."""
+    if args.save_da:
+        path = Path(args.save_da)
+        if path.is_dir():
+            raise UsageError(f"--save-da: {path} is a directory")
+        if not path.parent.is_dir():
+            raise UsageError(f"--save-da: {path.parent} is not a directory")
+    if args.out:
+        out = Path(args.out)
+        if out.exists() and not out.is_dir():
+            raise UsageError(f"--out: {out} exists and is not a directory")
+        ancestor = next(p for p in out.absolute().parents if p.exists())
+        if not out.exists() and not ancestor.is_dir():
+            raise UsageError(f"--out: {ancestor} is not a directory")
+
+
+def _progress(header: str):
+    """A progress callback for the reports: prints `header` before the first message."""
+    printed = []
+
+    def progress(message: str) -> None:
+        if not printed:
+            print(header, flush=True)
+            printed.append(True)
+        print(f"  {message}", flush=True)
+
+    return progress
+
+
+def _history(args, summary_history=()):
+    """What this run's DAs were trained on, for --save-da."""
+    if args.task == "task4":
+        return [{"task": "task4-training", "steps": args.steps - args.performance_steps}]
+    return list(summary_history) + [{"task": args.task, "steps": args.steps}]
+
+
 def cmd_light_task(args) -> int:
-    from ridax import _io, arena as arena_lib, engine, reports
+    from ridax import _io, arena as arena_lib, engine, reports, tasks as tasks_lib
 
     arena = arena_lib.load(args.arena) if args.arena else arena_lib.thesis()
     seeds = engine.seeds_array(args.seeds)
-    if args.save_da and Path(args.save_da).is_dir():
-        raise UsageError(f"--save-da: {args.save_da} is a directory")
-    if args.out and Path(args.out).exists() and not Path(args.out).is_dir():
-        raise UsageError(f"--out: {args.out} exists and is not a directory")
-    load = None
+    _check_output_paths(args)
+    load, loaded_history = None, []
     if args.load_da:
         if args.task == "task4":
             raise UsageError("--load-da: task4 trains its own instructor and apprentice")
@@ -237,27 +274,43 @@ def cmd_light_task(args) -> int:
             raise UsageError("--load-da: a checkpoint holds one set of task-2 DAs; it cannot give each "
                              "vehicle its own history (--own-history)")
         path = args.load_da
-        load = lambda config: reports.load_da(path, config, seeds)  # noqa: E731
-        load(reports.REPORTS_CONFIG[args.task](arena))  # fail before any run
-    kwargs = {"steps": args.steps} if args.task == "task3" else {}
+        load = lambda config: reports.load_da(path, config, seeds)[0]  # noqa: E731
+        loaded_history = reports.load_da(path, reports.REPORTS_CONFIG[args.task](arena), seeds)[1].get("history", [])
+    elif args.task == "task3":
+        loaded_history = [{"task": "task2", "steps": tasks_lib.TASK3_PRETRAIN_STEPS}]
+    teacher, teacher_history = None, None
+    if args.load_teacher:
+        teacher, metadata = reports.load_da(args.load_teacher, tasks_lib.task1(arena=arena), seeds)
+        teacher_history = metadata.get("history", [])
+    kwargs = {"steps": args.steps} if args.task in ("task2", "task3") else {}
     if args.task == "task2" and args.leg_steps is not None:
         kwargs["leg_steps"] = args.leg_steps
     if args.task == "task4":
         kwargs = {"training_steps": args.steps - args.performance_steps, "performance_steps": args.performance_steps}
+    report_kwargs = {"teacher": teacher} if teacher is not None else {}
     if args.jog is not None:
         kwargs["jog"] = args.jog
     if args.reinforce is not None:
         kwargs["reinforce"] = args.reinforce
     if args.own_history:
         kwargs["own_history"] = True
-    print(f"ridax run {args.task}: {len(seeds)} seeds, arena {arena.name!r}")
-    lines, summary, results = reports.REPORTS[args.task](seeds, arena, load, **kwargs)
+    header = f"ridax run {args.task}: {len(seeds)} seeds, arena {arena.name!r}"
+    if args.load_da:
+        header += f"; DAs from {args.load_da} ({reports.describe_history(loaded_history)})"
+    if args.load_teacher:
+        header += f"; instructor from {args.load_teacher} ({reports.describe_history(teacher_history)})"
+    lines, summary, results = reports.REPORTS[args.task](seeds, arena, load, progress=_progress(header),
+                                                         **kwargs, **report_kwargs)
     print("\n".join(lines))
-    first_label = next(iter(results))
+    summary["run"] = {"task": args.task, "seeds": args.seeds, "arena": arena.name, "load_da": args.load_da,
+                      "load_teacher": args.load_teacher,
+                      "versions": _versions(), **{k: v for k, v in kwargs.items()}}
     if args.save_da:
         config = reports.REPORTS_CONFIG[args.task](arena)
-        reports.save_da(args.save_da, config, results[first_label])
-        print(f"wrote {args.save_da}")
+        first_label = next(iter(results))
+        history = _history(args, loaded_history)
+        reports.save_da(args.save_da, config, results[first_label], history)
+        print(f"wrote {args.save_da} (the {first_label} vehicle's DAs: {reports.describe_history(history)})")
     if args.out:
         from ridax.plots import plot_learning_curves
 
@@ -273,6 +326,14 @@ def cmd_light_task(args) -> int:
     return 0
 
 
+def _versions() -> dict:
+    import jax
+
+    import ridax
+
+    return {"ridax": ridax.__version__, "jax": jax.__version__}
+
+
 def cmd_run(args) -> int:
     import ridax
     from ridax import tasks as tasks_lib
@@ -281,7 +342,7 @@ def cmd_run(args) -> int:
                                  ("--own-history", args.own_history or None, ("task3",)),
                                  ("--leg-steps", args.leg_steps, ("task2",)),
                                  ("--performance-steps", args.performance_steps, ("task4",)),
-                                 ("--steps", args.steps, ("task0", "task1", "task3", "task4")),
+                                 ("--load-teacher", args.load_teacher, ("task4",)),
                                  ("--sustain", args.sustain, ("task0", "task1")),
                                  ("--no-ri", args.no_ri or None, ("task0", "task1"))):
         if value is not None and args.task not in allowed:
@@ -290,8 +351,11 @@ def cmd_run(args) -> int:
         raise UsageError(f"--seeds: must be at least 1, got {args.seeds}")
     if args.sustain is None:
         args.sustain = 1
+    if args.task == "task2" and args.leg_steps is not None and args.leg_steps < 1:
+        raise UsageError(f"--leg-steps: must be at least 1, got {args.leg_steps}")
     if args.steps is None:
-        args.steps = tasks_lib.TASK4_TRAINING_STEPS + tasks_lib.TASK4_PERFORMANCE_STEPS if args.task == "task4" else 100
+        args.steps = {"task2": len(tasks_lib.TABLE_7_1_STARTS) * (args.leg_steps or tasks_lib.LEG_STEPS),
+                      "task4": tasks_lib.TASK4_TRAINING_STEPS + tasks_lib.TASK4_PERFORMANCE_STEPS}.get(args.task, 100)
     if args.steps < 1:
         raise UsageError(f"--steps: must be at least 1, got {args.steps}")
     if args.task == "task4":
@@ -302,25 +366,22 @@ def cmd_run(args) -> int:
             raise UsageError(f"--performance-steps: the performance phase ({performance} steps) must be shorter "
                              f"than the run (--steps {args.steps}), which starts with the training phase")
         args.performance_steps = performance
-    if args.task == "task2" and args.leg_steps is not None and args.leg_steps < 1:
-        raise UsageError(f"--leg-steps: must be at least 1, got {args.leg_steps}")
     if args.task in ("task2", "task3", "task4"):
         return cmd_light_task(args)
     if args.task == "task0" and (args.save_da or args.load_da):
         raise UsageError(f"{'--save-da' if args.save_da else '--load-da'}: task0's vehicle has no learning DA")
-    if args.save_da and Path(args.save_da).is_dir():
-        raise UsageError(f"--save-da: {args.save_da} is a directory")
+    _check_output_paths(args)
     configs = _variant_configs(args)
     out = Path(args.out) if args.out else None
-    if out is not None and out.exists() and not out.is_dir():
-        raise UsageError(f"--out: {out} exists and is not a directory")
-    learners = {}
+    learners, loaded_history = {}, []
     if args.load_da:
         from ridax import engine, reports
 
         seeds = engine.seeds_array(args.seeds)
-        learners = {label: reports.load_da(args.load_da, config, seeds)  # fails before any run
-                    for label, config, _ in configs if config.learner.name == "rrnn"}
+        for label, config, _ in configs:  # fails before any run
+            if config.learner.name == "rrnn":
+                learners[label], metadata = reports.load_da(args.load_da, config, seeds)
+                loaded_history = metadata.get("history", [])
 
     runs, summaries = [], {}
     print(f"ridax run {args.task}: {args.seeds} seeds x {args.steps} steps, arena {configs[0][1].arena.name!r}")
@@ -337,8 +398,9 @@ def cmd_run(args) -> int:
         from ridax import reports
 
         label, config, result = next((l, c, r) for l, c, r in runs if c.learner.name == "rrnn")
-        reports.save_da(args.save_da, config, result)
-        print(f"wrote {args.save_da} (the {label} vehicle's DAs)")
+        history = _history(args, loaded_history)
+        reports.save_da(args.save_da, config, result, history)
+        print(f"wrote {args.save_da} (the {label} vehicle's DAs: {reports.describe_history(history)})")
     if out is not None:
         _write_outputs(out, args, runs, summaries)
         print(f"wrote {out}/summary.json, per-seed arrays (.npz), GIFs and collisions_per_10.png")

@@ -36,14 +36,14 @@ from flax import struct
 
 from ridax import _validate, arena as arena_lib, rng, sensors
 from ridax.arbitration import arbitrate
-from ridax.reflexes import Proposal
+from ridax.reflexes import PolicyReflex, Proposal
 from ridax.learners.base import Forward
 from ridax.learners.rrnn import RRNN
 
 RECORDS = ("full", "bins")
 #: DA input kinds and their widths: the sonar and the light ring one-hot (near/middle/far),
 #: and the sonar's binary "wall within near_within steps" units of vehicle 4 (App. D).
-DA_INPUTS = {"sonar": sensors.SONAR_INPUTS, "light": sensors.SONAR_INPUTS, "sonar_near": sensors.N_RING}
+DA_INPUTS = sensors.INPUT_SIZES
 MAX_SEED = 2**32 - 1
 
 
@@ -115,6 +115,9 @@ class VehicleConfig:
             raise ValueError(f"da_inputs: {self.da_inputs!r}; each must be one of {sorted(DA_INPUTS)}")
         if not isinstance(self.critics, tuple):
             raise ValueError("critics: expected a tuple of reflexes")
+        for critic in self.critics:
+            if isinstance(critic, PolicyReflex):
+                raise ValueError(f"critics: {critic.name!r} is a trained-DA RI (from_policy); it can only be a reflex")
         if self.light is not None:
             try:
                 row, col = (int(v) for v in self.light)
@@ -213,8 +216,9 @@ class VehicleState:
     critics: tuple = ()
     leg: jnp.ndarray = 0  # int32 [], the current leg (legs protocol)
     leg_t: jnp.ndarray = 0  # int32 [], steps taken in the current leg
-    steps_to_goal: jnp.ndarray = 0  # int32 [n_legs], steps each leg took (leg_steps if not found)
+    steps_to_goal: jnp.ndarray = 0  # int32 [n_legs], steps each leg took (leg_steps if not found; -1 unfinished)
     leg_collisions: jnp.ndarray = 0  # int32 [n_legs]
+    light_found: jnp.ndarray = False  # bool [n_legs], the leg ended on the light
 
 
 @struct.dataclass
@@ -250,8 +254,10 @@ class Result:
     collisions: bool [S, T], winner: int8 [S, T], reinforcement: float32 [S, T] and
       poses: int8 [S, T + 1, 3] (start pose first), with record="full"; None with "bins".
     steps_to_light, leg_collisions: int32 [S, n_legs] with a legs protocol (task 2): steps
-      each leg took to reach the light (``leg_steps`` where it was not found) and its
-      collisions; None otherwise.
+      each leg took to reach the light (``leg_steps`` where it was not found, -1 where the run
+      ended before the leg did) and its collisions; None otherwise.
+    light_found: bool [S, n_legs] with a legs protocol: the leg ended on the light (it tells
+      a leg that found the light at its very last step from one that did not find it).
     final: the VehicleState after the last step (learner state included).
     """
 
@@ -264,6 +270,7 @@ class Result:
     final: VehicleState
     steps_to_light: Any = None
     leg_collisions: Any = None
+    light_found: Any = None
     collisions: Any = None
     winner: Any = None
     reinforcement: Any = None
@@ -329,8 +336,8 @@ def make_vehicle(config: VehicleConfig):
             reinforcement=jnp.float32(0.0),
             teacher=jnp.int32(-1), critics=tuple(r.init() for r in critics),
             leg=jnp.int32(0), leg_t=jnp.int32(0),
-            steps_to_goal=jnp.full((n_legs,), config.leg_steps, jnp.int32),
-            leg_collisions=jnp.zeros((n_legs,), jnp.int32),
+            steps_to_goal=jnp.full((n_legs,), -1, jnp.int32),
+            leg_collisions=jnp.zeros((n_legs,), jnp.int32), light_found=jnp.zeros((n_legs,), bool),
         )
 
     def propose_all(components, all_params, all_states, senses, state, da_action, t1):
@@ -390,14 +397,15 @@ def make_vehicle(config: VehicleConfig):
         reinforcement = jnp.where(winner > 0, ri_reinforcement, da_reinforcement).astype(jnp.float32)
 
         leg, leg_t = state.leg, state.leg_t + 1
-        steps_to_goal, leg_collisions = state.steps_to_goal, state.leg_collisions
+        steps_to_goal, leg_collisions, light_found = state.steps_to_goal, state.leg_collisions, state.light_found
         if n_legs:
             running = state.leg < n_legs
             on_leg = jnp.arange(n_legs) == state.leg
             leg_collisions = leg_collisions + (on_leg & collided & running)
             reached = jnp.maximum(jnp.abs(row - light_cell[0]), jnp.abs(col - light_cell[1])) <= config.goal_radius
             leg_over = running & (reached | (leg_t >= config.leg_steps))
-            steps_to_goal = jnp.where(on_leg & leg_over & reached, leg_t, steps_to_goal)
+            steps_to_goal = jnp.where(on_leg & leg_over, jnp.where(reached, leg_t, config.leg_steps), steps_to_goal)
+            light_found = light_found | (on_leg & leg_over & reached)
             leg = jnp.where(leg_over, state.leg + 1, state.leg)
             next_start = legs[jnp.minimum(leg, n_legs - 1)]
             row = jnp.where(leg_over & (leg < n_legs), next_start[0], row)
@@ -410,6 +418,7 @@ def make_vehicle(config: VehicleConfig):
             reflexes=reflex_states, reinforcement=reinforcement,
             teacher=jnp.where(winner > 0, action, -1).astype(jnp.int32), critics=critic_states,
             leg=leg, leg_t=leg_t, steps_to_goal=steps_to_goal, leg_collisions=leg_collisions,
+            light_found=light_found,
         )
         record = StepRecord(
             collided=collided, winner=winner.astype(jnp.int8), reinforcement=reinforcement,
@@ -439,12 +448,12 @@ def _bin_record(records: StepRecord, n_components: int) -> BinRecord:
     )
 
 
-def _pretrained_learner(phases, seed, learner_state):
+def _pretrained_learner(phases, seed, learner_state, teacher_states=None):
     """Run (config, steps) phases in order, each carrying the DA's state to the next."""
     for phase_config, phase_steps in phases:
         phase = make_run_one(phase_config, phase_steps, "bins")
         phase_params = phase_config.params()
-        learner_state = phase(seed, phase_params, learner_state).final.learner
+        learner_state = phase(seed, phase_params, learner_state, teacher_states).final.learner
         end_phase = getattr(phase_config.learner, "end_phase", None)
         if end_phase is not None:  # e.g. the perceptron's off-line training (App. D)
             learner_state = end_phase(phase_params.learner, learner_state)
@@ -477,17 +486,23 @@ def make_run_one(config: VehicleConfig, steps: int, record: str = "full"):
         state, records = jax.lax.scan(lambda s, _: step(s, params), state, None, length=length, unroll=2)
         return state, (_bin_record(records, n_components), records if keep_steps else None)
 
-    def run_one(seed, params: Params, learner_state=None) -> Result:
+    def run_one(seed, params: Params, learner_state=None, teacher_states=None) -> Result:
+        teacher_states = teacher_states or {}
         if config.pretrain:
             if learner_state is None:
                 learner_state = init_learner(config, seed, params.learner)
-            learner_state = _pretrained_learner(config.pretrain, seed, learner_state)
+            learner_state = _pretrained_learner(config.pretrain, seed, learner_state, teacher_states)
         teachers = {}
         for k, reflex in enumerate(config.ranked_reflexes):
-            trained_on = getattr(reflex, "trained_on", ())
-            if trained_on:  # a trained DA as RI: train it here, from its own fresh DA
-                first = trained_on[0][0]
-                teachers[k] = _pretrained_learner(trained_on, seed, init_learner(first, seed, first.params().learner))
+            if not isinstance(reflex, PolicyReflex):
+                continue
+            if reflex.name in teacher_states:  # a trained DA given to run(..., teachers=)
+                teachers[k] = teacher_states[reflex.name]
+            elif reflex.trained_on:  # train it here, from its own fresh DA
+                first = reflex.trained_on[0][0]
+                teachers[k] = _pretrained_learner(reflex.trained_on, seed, init_learner(first, seed, first.params().learner))
+            else:
+                raise ValueError(f"teachers: give the trained DA of reflex {reflex.name!r} (it has no trained_on)")
         state = init(seed, params, learner_state, teachers)
         start_pose = jnp.stack([state.row, state.col, state.heading]).astype(jnp.int8)
         pieces = []
@@ -508,7 +523,8 @@ def make_run_one(config: VehicleConfig, steps: int, record: str = "full"):
                 poses=jnp.concatenate([start_pose[None], records.pose]),
             )
         if config.legs:
-            full.update(steps_to_light=state.steps_to_goal, leg_collisions=state.leg_collisions)
+            full.update(steps_to_light=state.steps_to_goal, leg_collisions=state.leg_collisions,
+                        light_found=state.light_found)
         return Result(
             seeds=state.seed, collisions_per_bin=bins.collisions, control_per_bin=bins.control,
             positive_per_bin=bins.positive, negative_per_bin=bins.negative, overrides_per_bin=bins.overrides,
@@ -519,8 +535,12 @@ def make_run_one(config: VehicleConfig, steps: int, record: str = "full"):
 
 
 @functools.lru_cache(maxsize=64)
-def make_run(config: VehicleConfig, steps: int, record: str = "full", with_learner: bool = False):
+def make_run(config: VehicleConfig, steps: int, record: str = "full", with_learner: bool = False,
+             with_teachers: bool = False):
     """One jitted pure function ``run_fn(seeds: uint32 [S], params) -> Result``.
+
+    ``with_learner``: ``run_fn(seeds, params, learner_states)``; ``with_teachers``: a further
+    argument, {trained-DA RI name: its states}; both with a leading seed axis.
 
     Seeds are vmapped; params are shared by all seeds (vmap ``run_fn`` over a params pytree
     with a leading axis for a grid). Cached per (config, steps, record): one compile each.
@@ -532,8 +552,12 @@ def make_run(config: VehicleConfig, steps: int, record: str = "full", with_learn
     _validate.choice("record", record, RECORDS)
     options = _batch_invariant_options()
     run_one = make_run_one(config, steps, record)
-    if with_learner:  # run_fn(seeds, params, learner_states) with a leading seed axis on the states
-        batched = jax.vmap(run_one, in_axes=(0, None, 0))
+    if with_learner and with_teachers:
+        batched = jax.vmap(run_one, in_axes=(0, None, 0, 0))
+    elif with_learner:
+        batched = jax.vmap(lambda seed, params, learner: run_one(seed, params, learner), in_axes=(0, None, 0))
+    elif with_teachers:
+        batched = jax.vmap(lambda seed, params, teachers: run_one(seed, params, None, teachers), in_axes=(0, None, 0))
     else:
         batched = jax.vmap(lambda seed, params: run_one(seed, params), in_axes=(0, None))
     return jax.jit(batched,
@@ -594,19 +618,58 @@ def learner_template(config: VehicleConfig):
 
 def check_learner(config: VehicleConfig, learner, n_seeds: int):
     """Check trained DA states [n_seeds, ...] against `config`'s DA; ValueError names the leaf."""
-    template = learner_template(config)
-    if jax.tree.structure(learner) != jax.tree.structure(template):
-        raise ValueError(f"learner: its structure does not match this vehicle's DA ({config.learner.name})")
-    for (path, leaf), want in zip(jax.tree_util.tree_flatten_with_path(learner)[0], jax.tree.leaves(template)):
+    return _check_states("learner", learner_template(config), learner, n_seeds, config.learner.name)
+
+
+def _check_states(field: str, template, states, n_seeds: int, what: str):
+    if jax.tree.structure(states) != jax.tree.structure(template):
+        raise ValueError(f"{field}: its structure does not match this vehicle's DA ({what})")
+    for (path, leaf), want in zip(jax.tree_util.tree_flatten_with_path(states)[0], jax.tree.leaves(template)):
         shape = tuple(np.shape(leaf))
         if shape != (n_seeds,) + tuple(want.shape):
-            raise ValueError(f"learner{jax.tree_util.keystr(path)}: shape {shape}, expected "
+            raise ValueError(f"{field}{jax.tree_util.keystr(path)}: shape {shape}, expected "
                              f"{(n_seeds,) + tuple(want.shape)} for {n_seeds} seeds")
-    return learner
+    return states
+
+
+def policy_reflexes(config: VehicleConfig) -> dict:
+    """{name: PolicyReflex} of `config`'s trained-DA RIs, its pretraining phases' included."""
+    found = {}
+    for reflex in config.reflexes:
+        if isinstance(reflex, PolicyReflex):
+            found[reflex.name] = reflex
+    for phase_config, _ in config.pretrain:
+        for name, reflex in policy_reflexes(phase_config).items():
+            if found.setdefault(name, reflex) != reflex:
+                raise ValueError(f"reflexes: two different trained-DA RIs are both named {name!r}")
+    return found
+
+
+def teacher_template(reflex: PolicyReflex):
+    """The shapes and dtypes of one vehicle's state of a trained-DA RI."""
+    n = reflex.n_inputs
+    return jax.eval_shape(lambda: reflex.learner.init(reflex.learner.params(), n,
+                                                      jnp.zeros(reflex.learner.n_init(n), jnp.float32)))
+
+
+def check_teachers(config: VehicleConfig, teachers, n_seeds: int) -> dict:
+    """Check {trained-DA RI name: states [n_seeds, ...]} against `config`; ValueError names the problem."""
+    if not isinstance(teachers, dict):
+        raise ValueError(f"teachers: expected a dict of trained-DA RI name -> states, got {type(teachers).__name__}")
+    policies = policy_reflexes(config)
+    for name in teachers:
+        if name not in policies:
+            raise ValueError(f"teachers: {name!r} is not a trained-DA RI of this vehicle "
+                             f"(those are {sorted(policies) or 'none'})")
+    for name, reflex in policies.items():
+        if name not in teachers and not reflex.trained_on:
+            raise ValueError(f"teachers: give the trained DA of reflex {name!r} (it has no trained_on)")
+    return {name: _check_states(f"teachers[{name!r}]", teacher_template(policies[name]), states, n_seeds,
+                                policies[name].learner.name) for name, states in teachers.items()}
 
 
 def run(config: VehicleConfig, seeds=1, steps: int = 100, params=None, record: str = "full",
-        devices=None, learner=None) -> Result:
+        devices=None, learner=None, teachers=None) -> Result:
     """Run every seed of `config` for `steps` steps as one compiled program.
 
     Args:
@@ -618,6 +681,9 @@ def run(config: VehicleConfig, seeds=1, steps: int = 100, params=None, record: s
       devices: devices to shard the seed axis over (default: all local devices).
       learner: trained DA states with a leading seed axis (e.g. ``result.final.learner`` of
         an earlier run, or a loaded checkpoint) to start from instead of fresh DAs.
+      teachers: {name: trained DA states with a leading seed axis} for the trained-DA RIs
+        (``ridax.reflexes.from_policy``) of the vehicle or its pretraining phases; required
+        for those without ``trained_on``, and used instead of training the others.
     Returns:
       :class:`Result`, seed axis first, in the order of `seeds`.
     """
@@ -630,7 +696,9 @@ def run(config: VehicleConfig, seeds=1, steps: int = 100, params=None, record: s
     args = [seed_array]
     if learner is not None:
         args.append(check_learner(config, learner, len(seed_array)))
-    run_fn = make_run(config, int(steps), record, learner is not None)
+    if teachers is not None or any(not r.trained_on for r in policy_reflexes(config).values()):
+        args.append(check_teachers(config, teachers if teachers is not None else {}, len(seed_array)))
+    run_fn = make_run(config, int(steps), record, learner is not None, teachers is not None)
     if len(_devices(devices)) == 1:
         placed = [jax.device_put(a, _devices(devices)[0]) for a in args]
         return run_fn(placed[0], params, *placed[1:])

@@ -26,6 +26,7 @@ from flax import struct
 
 from ridax import _validate
 from ridax.arena import ACTIONS
+from ridax.sensors import INPUT_SIZES
 
 
 class Proposal(NamedTuple):
@@ -301,7 +302,7 @@ class PolicyReflex:
 
     learner: Any
     inputs: tuple[str, ...]
-    trained_on: tuple
+    trained_on: tuple = ()
     rank: int = 1
     punishment: float = -1.0
     name: str = "teacher"
@@ -310,14 +311,35 @@ class PolicyReflex:
     def __post_init__(self):
         _validate.integer(f"reflex {self.name}.rank", self.rank, lo=1)
         _validate.number(f"reflex {self.name}.punishment", self.punishment, -1e6, 1e6)
-        if not self.trained_on:
-            raise ValueError(f"reflex {self.name}.trained_on: give the (config, steps) phases that train it")
+        if not isinstance(self.inputs, tuple) or not self.inputs or any(n not in INPUT_SIZES for n in self.inputs):
+            raise ValueError(f"reflex {self.name}.inputs: {self.inputs!r}; each must be one of {sorted(INPUT_SIZES)}")
+        if not isinstance(self.trained_on, tuple):
+            raise ValueError(f"reflex {self.name}.trained_on: expected a tuple of (VehicleConfig, steps) pairs")
+        for i, phase in enumerate(self.trained_on):
+            if not (isinstance(phase, tuple) and len(phase) == 2 and hasattr(phase[0], "da_inputs")):
+                raise ValueError(f"reflex {self.name}.trained_on[{i}]: expected a (VehicleConfig, steps) pair")
+            _validate.integer(f"reflex {self.name}.trained_on[{i}].steps", phase[1], lo=1)
+            if phase[0].learner != self.learner:
+                raise ValueError(f"reflex {self.name}.trained_on[{i}]: its DA {phase[0].learner} is not this RI's "
+                                 f"learner {self.learner}")
+            if tuple(phase[0].da_inputs) != self.inputs:
+                raise ValueError(f"reflex {self.name}.inputs: {self.inputs} differ from the inputs "
+                                 f"{tuple(phase[0].da_inputs)} of trained_on[{i}]")
+
+    @property
+    def needs_light(self) -> bool:
+        return "light" in self.inputs
+
+    @property
+    def n_inputs(self) -> int:
+        return sum(INPUT_SIZES[name] for name in self.inputs)
 
     def params(self):
         return {"punishment": jnp.float32(self.punishment)}
 
     def init(self):
-        raise ValueError(f"reflex {self.name}: its state is the trained DA's, made by the engine")
+        raise ValueError(f"reflex {self.name}: its state is a trained DA's, made by the engine "
+                         "(trained_on) or given to ridax.run(..., teachers=)")
 
     def propose(self, params, state, senses, da_action, u):
         action = self.learner.act(state, jnp.concatenate([senses[name] for name in self.inputs]))
@@ -327,16 +349,28 @@ class PolicyReflex:
                         preempts=differs), state
 
 
-def from_policy(trained_on, learner=None, inputs=("sonar",), rank: int = 1, punishment: float = -1.0,
+def from_policy(trained_on=(), learner=None, inputs=None, rank: int = 1, punishment: float = -1.0,
                 name: str = "teacher") -> PolicyReflex:
-    """A DA trained on `trained_on` ((config, steps), ...), wrapped as an RI (7.7.2).
+    """A trained DA wrapped as an RI (7.7.2).
 
-    The engine trains it per seed inside the same compiled program, then it acts greedily (no
-    noise, no learning) on its own ``inputs``. When the apprentice's action differs it takes
-    control and sends ``punishment`` and, through the engine's ``teacher`` signal, the action
-    it took: the supervised target of App. D's comparator.
+    Either the engine trains it per seed inside the same compiled program on `trained_on`
+    ((config, steps), ...; `learner` and `inputs` default to the first phase's), or, with no
+    `trained_on`, you give `learner` and `inputs` and pass its trained states (a leading seed
+    axis, e.g. ``result.final.learner`` or a loaded checkpoint) to
+    ``ridax.run(config, ..., teachers={name: states})``. It acts greedily (no noise, no
+    learning) on its own ``inputs``. When the apprentice's action differs it takes control and
+    sends ``punishment`` and, through the engine's ``teacher`` signal, the action it took: the
+    supervised target of App. D's comparator.
     """
     trained_on = tuple(trained_on)
-    learner = learner if learner is not None else trained_on[0][0].learner
+    if trained_on:
+        first = trained_on[0][0] if isinstance(trained_on[0], tuple) and trained_on[0] else None
+        if not hasattr(first, "learner"):
+            raise ValueError(f"reflex {name}.trained_on[0]: expected a (VehicleConfig, steps) pair")
+        learner = learner if learner is not None else first.learner
+        inputs = inputs if inputs is not None else first.da_inputs
+    elif learner is None or inputs is None:
+        raise ValueError(f"reflex {name}: without trained_on, give the learner and inputs of the trained DA "
+                         "you will pass to ridax.run(..., teachers=)")
     return PolicyReflex(learner=learner, inputs=tuple(inputs), trained_on=trained_on, rank=rank,
                         punishment=punishment, name=name)

@@ -27,60 +27,103 @@ def _fmt(stat: dict, digits: int = 1) -> str:
     return f"{stat['mean']:7.{digits}f} [{lo:7.{digits}f}, {hi:7.{digits}f}]"
 
 
+def _static_learner_config(learner) -> dict:
+    """The learner's static fields: those that are not traced hyperparameters of ``params()``."""
+    numeric = {f.name for f in dataclasses.fields(learner.params())} if dataclasses.is_dataclass(learner.params()) else set()
+    return {k: v for k, v in dataclasses.asdict(learner).items() if k not in numeric}
+
+
 def da_metadata(config: engine.VehicleConfig) -> dict:
-    """What a DA checkpoint records: the learner and its input layout."""
-    return {"kind": "ridax-da", "learner": config.learner.name,
-            "learner_config": {k: v for k, v in dataclasses.asdict(config.learner).items()},
+    """What a DA checkpoint must agree on with the run that loads it: the learner (its name and
+    static fields) and its input layout."""
+    return {"kind": "ridax-da", "learner": config.learner.name, "learner_static": _static_learner_config(config.learner),
             "da_inputs": list(config.da_inputs), "n_inputs": config.n_inputs}
 
 
-def save_da(path, config: engine.VehicleConfig, result: engine.Result) -> None:
-    """Save the trained DAs of a run (leading seed axis) with the seeds they belong to."""
-    metadata = dict(da_metadata(config), seeds=[int(s) for s in np.asarray(result.seeds)], task=config.name)
+def save_da(path, config: engine.VehicleConfig, result: engine.Result, history) -> None:
+    """Save the trained DAs of a run (leading seed axis) with the seeds they belong to.
+
+    history: [{"task": name, "steps": n}, ...], what the DAs were trained on, in order. The
+    learner's hyperparameters are recorded too (``learner_config``); a run that loads the DAs
+    goes on with its own."""
+    metadata = dict(da_metadata(config), seeds=[int(s) for s in np.asarray(result.seeds)], task=config.name,
+                    learner_config=dataclasses.asdict(config.learner), history=list(history))
     checkpoint.save(path, jax.device_get(result.final.learner), metadata)
 
 
 def load_da(path, config: engine.VehicleConfig, seeds: np.ndarray):
-    """Load trained DAs for `config` and exactly these `seeds`; ValueError names a mismatch."""
+    """(trained DAs, metadata) for `config` and exactly these `seeds`; ValueError names a mismatch."""
     metadata = checkpoint.read_metadata(path)
-    expect = {k: v for k, v in da_metadata(config).items() if k != "learner_config"}
+    if metadata.get("kind") != "ridax-da":
+        raise ValueError(f"--load-da: {path} is a ridax checkpoint but not of trained DAs (kind {metadata.get('kind')!r})")
     stored_seeds = metadata.get("seeds")
-    if stored_seeds is None or len(stored_seeds) != len(seeds):
+    if not isinstance(stored_seeds, list) or len(stored_seeds) != len(seeds):
         raise ValueError(f"--load-da: {path} holds DAs for {len(stored_seeds or [])} seeds, this run has {len(seeds)}")
     template = jax.tree.map(lambda s: jax.ShapeDtypeStruct((len(seeds),) + s.shape, s.dtype),
                             engine.learner_template(config))
-    learner, _ = checkpoint.load(path, template, expect=expect)
+    learner, _ = checkpoint.load(path, template, expect=da_metadata(config))
     if [int(s) for s in seeds] != stored_seeds:
         raise ValueError(f"--load-da: {path} was trained on other seeds than this run's")
-    return learner
+    return learner, metadata
 
 
-def _run(config, seeds, steps, learner=None):
-    return engine.run(config, seeds=seeds, steps=steps, learner=learner)
+def describe_history(history) -> str:
+    """'task2 200 steps, then task3 100 steps' for a checkpoint's history."""
+    return ", then ".join(f"{h.get('task')} {h.get('steps')} steps" for h in history or []) or "an unknown history"
 
 
-def task2_report(seeds, arena, load=None, leg_steps=tasks.LEG_STEPS, jog="nudge"):
+def _run(config, seeds, steps, learner=None, progress=None, label="", teachers=None):
+    if progress is not None:
+        progress(f"running {label or config.name}: {len(seeds)} seeds x {steps} steps")
+    return engine.run(config, seeds=seeds, steps=steps, learner=learner, teachers=teachers)
+
+
+def _ratio_of_means(samples) -> float:
+    """mean(a) / mean(b) of samples [n, 2]; inf where b's mean is 0 (nan where both are)."""
+    a, b = samples[:, 0].mean(), samples[:, 1].mean()
+    if b == 0:
+        return float("nan") if a == 0 else float("inf")
+    return float(a / b)
+
+
+def task2_report(seeds, arena, load=None, leg_steps=tasks.LEG_STEPS, jog="nudge", steps=None, progress=None):
+    """Task 2's report (Table 7-1, fig. 7-12). ``steps``: the run's length, by default every
+    leg's cap (``5 * leg_steps``); legs a shorter run did not finish are left out of the table."""
+    n_legs = len(tasks.TABLE_7_1_STARTS)
+    steps = n_legs * leg_steps if steps is None else steps
     vehicles = {"RIDA": tasks.task2(arena=arena, leg_steps=leg_steps, jog=jog),
                 "no-RI": tasks.task2(ri=False, arena=arena, leg_steps=leg_steps, jog=jog)}
-    steps = len(tasks.TABLE_7_1_STARTS) * leg_steps
-    results = {name: _run(cfg, seeds, steps, load(cfg) if load else None) for name, cfg in vehicles.items()}
+    results = {name: _run(cfg, seeds, steps, load(cfg) if load else None, progress, name)
+               for name, cfg in vehicles.items()}
     lines = [f"Table 7-1: steps to find the light (cap {leg_steps}), collisions, collisions per step; "
-             f"mean [95% CI] over {len(seeds)} seeds (thesis in parentheses)"]
-    summary = {"legs": [list(s) for s in tasks.TABLE_7_1_STARTS], "jog": jog}
+             f"mean [95% CI] over the {len(seeds)} seeds whose leg ended within {steps} steps (thesis in parentheses)"]
+    summary = {"legs": [list(s) for s in tasks.TABLE_7_1_STARTS], "jog": jog, "leg_steps": leg_steps, "steps": steps}
     for name, result in results.items():
-        found, hits = np.asarray(result.steps_to_light), np.asarray(result.leg_collisions)
+        taken, hits = np.asarray(result.steps_to_light), np.asarray(result.leg_collisions)
+        found = np.asarray(result.light_found)
         rows = []
         lines.append(f"{name}:")
         for leg, start in enumerate(tasks.TABLE_7_1_STARTS):
-            row = {"start": list(start), "steps": _stat(found[:, leg]), "collisions": _stat(hits[:, leg]),
-                   "collisions_per_step": _stat(hits[:, leg] / np.maximum(found[:, leg], 1)),
-                   "found": float((found[:, leg] < leg_steps).mean()),
-                   "thesis_steps": tasks.TABLE_7_1[name]["steps"][leg],
-                   "thesis_collisions": tasks.TABLE_7_1[name]["collisions"][leg]}
+            thesis_steps = tasks.TABLE_7_1[name]["steps"][leg]
+            thesis_collisions = tasks.TABLE_7_1[name]["collisions"][leg]
+            ended = taken[:, leg] >= 0
+            row = {"start": list(start), "seeds_ended": int(ended.sum()), "thesis_steps": thesis_steps,
+                   "thesis_collisions": thesis_collisions,
+                   "thesis_collisions_per_step": round(thesis_collisions / thesis_steps, 3)}
+            if not ended.any():
+                rows.append(row)
+                lines.append(f"  {str(start):<11} not reached within {steps} steps")
+                continue
+            leg_taken, leg_hits = taken[ended, leg], hits[ended, leg]
+            row.update(steps=_stat(leg_taken), collisions=_stat(leg_hits),
+                       collisions_per_step=_stat(leg_hits / np.maximum(leg_taken, 1)),
+                       found=float(found[ended, leg].mean()))
             rows.append(row)
-            lines.append(f"  {str(start):<11} steps {_fmt(row['steps'])} ({row['thesis_steps']:>3})  collisions "
-                         f"{_fmt(row['collisions'])} ({row['thesis_collisions']:>2})  per step "
-                         f"{row['collisions_per_step']['mean']:.3f}  found {row['found']:.0%}")
+            partial = "" if ended.all() else f"  ({row['seeds_ended']} seeds)"
+            lines.append(f"  {str(start):<11} steps {_fmt(row['steps'])} ({thesis_steps:>3})  collisions "
+                         f"{_fmt(row['collisions'])} ({thesis_collisions:>2})  per step "
+                         f"{_fmt(row['collisions_per_step'], 3)} ({row['thesis_collisions_per_step']:.2f})  "
+                         f"found {row['found']:.0%}{partial}")
         summary[name] = rows
     rida = results["RIDA"]
     jogs = np.asarray(rida.overrides_per_bin)[:, :, 1].mean(0)
@@ -93,24 +136,27 @@ def task2_report(seeds, arena, load=None, leg_steps=tasks.LEG_STEPS, jog="nudge"
 
 
 def task3_report(seeds, arena, load=None, steps=100, start=(3, 2, 7), jog="nudge", reinforce="own-move",
-                 own_history=False):
-    """Task 3's report. ``own_history``: the no-RI vehicle starts from a DA trained on task 2
+                 own_history=False, progress=None):
+    """Task 3's report. ``load``: config -> trained DAs to start from instead of the task-2
+    pretraining. ``own_history``: the no-RI vehicle starts from a DA trained on task 2
     without RIs (each vehicle keeps its own history) instead of the RIDA vehicle's."""
     if load and own_history:
         raise ValueError("--load-da: a checkpoint holds one set of task-2 DAs; it cannot give each vehicle its own history")
     readings = dict(arena=arena, start=start, jog=jog, reinforce=reinforce)
+    if load:  # start from loaded task-2 DAs instead of training them here
+        readings["pretrain_steps"] = 0
     vehicles = {"RIDA": tasks.task3(**readings),
                 "no-RI": tasks.task3(ri=False, pretrained_with_ri=not own_history, **readings)}
-    if load:  # start from loaded task-2 DAs instead of training them here
-        vehicles = {k: v.replace(pretrain=()) for k, v in vehicles.items()}
-    results = {name: _run(cfg, seeds, steps, load(cfg) if load else None) for name, cfg in vehicles.items()}
+    results = {name: _run(cfg, seeds, steps, load(cfg) if load else None, progress, name)
+               for name, cfg in vehicles.items()}
     positive = {name: np.asarray(r.positive_per_bin).sum(1) * 10.0 / steps for name, r in results.items()}
-    ratio = bootstrap_ci(np.stack([positive["RIDA"], positive["no-RI"]], 1),
-                         statistic=lambda s: s[:, 0].mean() / max(s[:, 1].mean(), 1e-12), reps=1000, seed=0)
+    ratio = bootstrap_ci(np.stack([positive["RIDA"], positive["no-RI"]], 1), statistic=_ratio_of_means,
+                         reps=1000, seed=0)
     rida = results["RIDA"]
     summary = {
         "readings": {"start": None if start is None else list(start), "jog": jog, "reinforce": reinforce,
-                     "own_history": own_history, "steps": steps},
+                     "own_history": own_history, "steps": steps,
+                     "pretrain": "loaded" if load else f"{tasks.TASK3_PRETRAIN_STEPS} steps of task 2"},
         "positive_per_10": {name: _stat(p) for name, p in positive.items()},
         "ratio_rida_over_no_ri": {"point": float(ratio[0]), "ci95": [float(ratio[1]), float(ratio[2])], "thesis": 2.0},
         "fig_7_14": {
@@ -132,11 +178,16 @@ def task3_report(seeds, arena, load=None, steps=100, start=(3, 2, 7), jog="nudge
 
 
 def task4_report(seeds, arena, load=None, training_steps=tasks.TASK4_TRAINING_STEPS,
-                 performance_steps=tasks.TASK4_PERFORMANCE_STEPS):
-    vehicles = {"training": (tasks.task4_training(arena=arena), training_steps),
-                "performance": (tasks.task4(arena=arena, training_steps=training_steps), performance_steps),
+                 performance_steps=tasks.TASK4_PERFORMANCE_STEPS, progress=None, teacher=None):
+    """Task 4's report. ``teacher``: trained RRNN states [seeds, ...] (task 1's DA, e.g. loaded)
+    to act as the instructor, instead of training one 500 steps on task 1 in the program."""
+    steps_kw = {"teacher_steps": 0} if teacher is not None else {}
+    vehicles = {"training": (tasks.task4_training(arena=arena, **steps_kw), training_steps),
+                "performance": (tasks.task4(arena=arena, training_steps=training_steps, **steps_kw), performance_steps),
                 "untaught": (tasks.task4(arena=arena, training_steps=training_steps, taught=False), performance_steps)}
-    results = {name: _run(cfg, seeds, steps) for name, (cfg, steps) in vehicles.items()}
+    teachers = {"training": {"teacher": teacher}, "performance": {"teacher": teacher}} if teacher is not None else {}
+    results = {name: _run(cfg, seeds, steps, progress=progress, label=name, teachers=teachers.get(name))
+               for name, (cfg, steps) in vehicles.items()}
     training = results["training"]
     caught = np.asarray(training.overrides_per_bin)[:, :, 2].sum(1)
     summary = {
@@ -146,6 +197,7 @@ def task4_report(seeds, arena, load=None, training_steps=tasks.TASK4_TRAINING_ST
         "untaught_collisions": _stat(results["untaught"].total_collisions),
         "performance_collisions_per_10": np.asarray(results["performance"].collisions_per_bin).mean(0).round(3).tolist(),
         "thesis": {"instructor_failures": 1, "performance_collisions": 1},
+        "training_steps": training_steps, "performance_steps": performance_steps,
     }
     lines = [
         f"training ({training_steps} steps): instructor failures caught by the collision RI "
@@ -187,5 +239,5 @@ def figures(task: str, results: dict) -> dict:
 REPORTS = {"task2": task2_report, "task3": task3_report, "task4": task4_report}
 #: The config whose DA a task's --save-da writes and --load-da reads.
 REPORTS_CONFIG = {"task2": lambda arena: tasks.task2(arena=arena),
-                  "task3": lambda arena: tasks.task3(arena=arena).replace(pretrain=()),
+                  "task3": lambda arena: tasks.task3(arena=arena, pretrain_steps=0),
                   "task4": lambda arena: tasks.task4(arena=arena)}

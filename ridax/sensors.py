@@ -18,6 +18,8 @@ N_RING = len(RING_ANGLES)
 LEVELS = ("near", "middle", "far")
 N_LEVELS = len(LEVELS)
 SONAR_INPUTS = N_RING * N_LEVELS
+#: The DA input groups a vehicle (or a trained-DA RI) can read, and their sizes.
+INPUT_SIZES = {"sonar": SONAR_INPUTS, "light": SONAR_INPUTS, "sonar_near": N_RING}
 
 
 def quantise(distance, near_max: int = 1, middle_max: int = 5):

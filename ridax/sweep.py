@@ -45,7 +45,7 @@ Chunk arrays: ``seeds`` uint32 [n], ``points`` int32 [g] (the grid indices of th
 block) and, with the grid axis first, ``collisions_per_bin`` [g, n, B], ``control_per_bin``
 [g, n, B, p + 1], ``positive_per_bin`` and ``negative_per_bin`` [g, n, B] (int8 when
 ``bin_steps`` <= 127, else int16 or int32), and with a legs protocol ``steps_to_light`` and
-``leg_collisions`` int32 [g, n, n_legs].
+``leg_collisions`` int32 [g, n, n_legs] and ``light_found`` bool [g, n, n_legs].
 
 This module is callable: ``ridax.sweep(...)`` is :func:`sweep`.
 """
@@ -72,7 +72,7 @@ __all__ = ["sweep", "open_sweep", "SweepResult", "param_names", "set_param", "gr
 #: Per-bin arrays of a Result, stored for every sweep.
 BIN_FIELDS = ("collisions_per_bin", "control_per_bin", "positive_per_bin", "negative_per_bin")
 #: Per-leg arrays, stored when the vehicle has a legs protocol (they are not None).
-EXTRA_FIELDS = ("steps_to_light", "leg_collisions")
+EXTRA_FIELDS = ("steps_to_light", "leg_collisions", "light_found")
 #: What the chunk sizing aims at: arenas (seeds x grid points) per chunk and device. On the
 #: project's 2-core CPU, 2048-4096 arenas per device ran fastest (the carried state stays in
 #: cache; 16384 ran at half the speed); accelerators want large batches.

@@ -6,7 +6,7 @@ Each function returns an immutable :class:`ridax.engine.VehicleConfig`; change a
 
 from __future__ import annotations
 
-from ridax import arena as arena_lib
+from ridax import _validate, arena as arena_lib
 from ridax.engine import VehicleConfig
 from ridax.learners.base import Forward
 from ridax.learners.perceptron import Perceptron
@@ -84,8 +84,8 @@ def task3(ri: bool = True, arena: arena_lib.Arena | None = None, learner: RRNN |
           jog: str = "nudge", reinforce: str = "own-move") -> VehicleConfig:
     """Task 3 (7.6): avoid the light and avoid collisions, starting from a task-2 DA.
 
-    Each seed's DA is first trained ``pretrain_steps`` steps on task 2, inside the same
-    compiled program: with its RIs (``pretrained_with_ri=True``, the default, so that both
+    Each seed's DA is first trained ``pretrain_steps`` steps on task 2 (0: none, for a DA
+    given to ``ridax.run(..., learner=)``), inside the same compiled program: with its RIs (``pretrained_with_ri=True``, the default, so that both
     vehicles start from the same DA), or as task 2's no-RI vehicle (``False``: each vehicle
     keeps its own history). ``ri=True``: the light-avoiding RI (rank 1) under the collision
     RI; ``ri=False``: the simple-reinforcement vehicle, reinforced by the light-avoiding policy
@@ -94,7 +94,8 @@ def task3(ri: bool = True, arena: arena_lib.Arena | None = None, learner: RRNN |
     """
     arena = arena or arena_lib.thesis()
     learner = learner or RRNN()
-    pretrain = ((task2(ri=pretrained_with_ri, arena=arena, learner=learner, jog=jog), pretrain_steps),)
+    _validate.integer("pretrain_steps", pretrain_steps, lo=0)
+    pretrain = ((task2(ri=pretrained_with_ri, arena=arena, learner=learner, jog=jog), pretrain_steps),) if pretrain_steps else ()
     base = dict(arena=arena, learner=learner, da_inputs=("sonar", "light"), start=start, pretrain=pretrain)
     light_ri = LightAvoidingReflex(rank=1, jog=jog, reinforce=reinforce)
     if ri:
@@ -111,13 +112,19 @@ TASK4_PERFORMANCE_STEPS = 100
 def task4_training(arena: arena_lib.Arena | None = None, teacher_steps: int = TASK4_TEACHER_STEPS,
                    taught: bool = True, mode: str = "online") -> VehicleConfig:
     """Task 4's training phase (7.7.2): a perceptron DA on the 5 binary "near" sonar inputs,
-    taught by an RRNN trained ``teacher_steps`` steps on task 1 and acting as an RI (rank 1),
-    backed by the collision RI (rank 2). ``taught=False``: the perceptron alone, for comparison.
-    ``mode="offline"``: the perceptron collects its training set and learns from it after the
-    phase (App. D); ``"online"`` learns as it goes (fig. 7-16).
+    taught by an RRNN trained ``teacher_steps`` steps on task 1 and acting as an RI (rank 1,
+    named "teacher"), backed by the collision RI (rank 2). ``teacher_steps=0``: the RRNN's
+    trained states are given to ``ridax.run(..., teachers={"teacher": states})`` instead.
+    ``taught=False``: the perceptron alone, for comparison. ``mode="offline"``: the perceptron
+    collects its training set and learns from it after the phase (App. D); ``"online"`` learns
+    as it goes (fig. 7-16).
     """
     arena = arena or arena_lib.thesis()
-    teacher = from_policy(((task1(arena=arena), teacher_steps),), inputs=("sonar",), rank=1)
+    _validate.integer("teacher_steps", teacher_steps, lo=0)
+    if teacher_steps:
+        teacher = from_policy(((task1(arena=arena), teacher_steps),), inputs=("sonar",), rank=1)
+    else:
+        teacher = from_policy(learner=RRNN(), inputs=("sonar",), rank=1)
     return VehicleConfig(
         name="task4-training" if taught else "task4-untaught", arena=arena, learner=Perceptron(mode=mode),
         da_inputs=("sonar_near",), reflexes=(teacher, CollisionReflex(rank=2)) if taught else (),

@@ -26,3 +26,13 @@ def task1_full(task1_config):
 @pytest.fixture(scope="session")
 def task1_bins(task1_config):
     return ridax.run(task1_config, seeds=N_SEEDS, steps=STEPS, record="bins")
+
+
+@pytest.fixture
+def no_compiling(monkeypatch):
+    """Fail loudly if run() gets as far as building the compiled function."""
+    from ridax import engine
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("make_run was reached: validation did not come first")
+    monkeypatch.setattr(engine, "make_run", refuse)

@@ -66,3 +66,25 @@ def test_a_ragged_map_is_refused(tmp_path, capsys):
     bad.write_text("....\n..\n....\n")
     code, _, err = run_cli(ARGS + ["--arena", str(bad)], capsys)
     assert code == 2 and len(err.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("where", ["save-da", "out"])
+def test_an_output_path_that_cannot_be_written_is_refused_before_running(tmp_path, capsys, where):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("x")
+    flag = ["--save-da", str(tmp_path / "no_dir" / "da.npz")] if where == "save-da" else ["--out", str(blocker / "sub")]
+    code, out, err = run_cli(ARGS + flag, capsys)
+    assert code == 2 and f"--{where}" in err and len(err.strip().splitlines()) == 1
+    assert "RIDA" not in out  # nothing ran
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a_file"]
+
+
+def test_a_200_step_task2_da_starts_task3(tmp_path, capsys):
+    path = tmp_path / "task2.npz"
+    code, out, err = run_cli(["run", "task2", "--seeds", "3", "--steps", "200", "--save-da", str(path)], capsys)
+    assert code == 0, err
+    assert "task2 200 steps" in out
+    code, out, err = run_cli(["run", "task3", "--seeds", "3", "--steps", "20", "--load-da", str(path),
+                              "--save-da", str(tmp_path / "task3.npz")], capsys)
+    assert code == 0, err
+    assert "(task2 200 steps)" in out and "task2 200 steps, then task3 20 steps" in out

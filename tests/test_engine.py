@@ -180,14 +180,6 @@ def test_sharding_over_two_devices_is_bit_identical_to_one():
 
 # --- validation ----------------------------------------------------------------------------
 
-@pytest.fixture
-def no_compiling(monkeypatch):
-    """Fail loudly if run() gets as far as building the compiled function."""
-    def refuse(*args, **kwargs):
-        raise AssertionError("make_run was reached: validation did not come first")
-    monkeypatch.setattr(engine, "make_run", refuse)
-
-
 @pytest.mark.parametrize("kwargs, field", [
     ({"seeds": 0}, "seeds"), ({"seeds": -3}, "seeds"), ({"seeds": 2.5}, "seeds"),
     ({"seeds": True}, "seeds"), ({"seeds": [1.5, 2.0]}, "seeds"), ({"seeds": []}, "seeds"),

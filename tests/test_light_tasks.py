@@ -4,6 +4,7 @@ that persist (7.5, 7.7; issue: light, learned goal seeking and cascading instruc
 import subprocess
 import sys
 
+import jax
 import numpy as np
 import pytest
 from scipy import stats
@@ -60,8 +61,10 @@ def test_task3_light_ri_activations_dwindle():
 
 def test_steps_to_light_is_the_cap_where_the_light_was_not_found(task2_results):
     result = task2_results[False]
-    found = np.asarray(result.steps_to_light)
-    assert found.max() == tasks.LEG_STEPS and found.min() >= 1
+    taken, found = np.asarray(result.steps_to_light), np.asarray(result.light_found)
+    assert taken.min() >= 1  # every leg ended in 5 x leg_steps
+    assert np.all(taken[~found] == tasks.LEG_STEPS) and (~found).any()
+    assert np.all(taken[found] <= tasks.LEG_STEPS) and found.any()
 
 
 def test_the_taught_perceptron_collides_less_than_an_untaught_one():
@@ -69,6 +72,28 @@ def test_the_taught_perceptron_collides_less_than_an_untaught_one():
     untaught = ridax.run(tasks.task4(taught=False), seeds=SEEDS, steps=tasks.TASK4_PERFORMANCE_STEPS, record="bins")
     a, b = np.asarray(taught.total_collisions), np.asarray(untaught.total_collisions)
     assert stats.mannwhitneyu(a, b, alternative="less").pvalue < 0.01
+
+
+def test_a_given_trained_da_teaches_as_well():
+    """Item 6: any trained DA can be the instructor, here task 1's DAs from an earlier run."""
+    teacher = ridax.run(tasks.task1(), seeds=SEEDS, steps=tasks.TASK4_TEACHER_STEPS, record="bins").final.learner
+    taught = ridax.run(tasks.task4(teacher_steps=0), seeds=SEEDS, steps=tasks.TASK4_PERFORMANCE_STEPS,
+                       record="bins", teachers={"teacher": teacher})
+    untaught = ridax.run(tasks.task4(taught=False), seeds=SEEDS, steps=tasks.TASK4_PERFORMANCE_STEPS, record="bins")
+    a, b = np.asarray(taught.total_collisions), np.asarray(untaught.total_collisions)
+    assert stats.mannwhitneyu(a, b, alternative="less").pvalue < 0.01
+
+
+def test_a_teacher_without_training_must_be_given_with_the_right_shape(no_compiling):
+    config = tasks.task4_training(teacher_steps=0)
+    with pytest.raises(ValueError, match="teachers"):
+        ridax.run(config, seeds=2, steps=10)
+    with pytest.raises(ValueError, match="'nobody' is not a trained-DA RI"):
+        ridax.run(config, seeds=2, steps=10, teachers={"nobody": {}})
+    small = engine.learner_template(tasks.task1(learner=ridax.learners.RRNN(features=8)))
+    wrong = jax.tree.map(lambda t: np.zeros((2,) + t.shape, t.dtype), small)
+    with pytest.raises(ValueError, match=r"teachers\['teacher'\]"):
+        ridax.run(config, seeds=2, steps=10, teachers={"teacher": wrong})
 
 
 def test_the_instructor_teaches_during_training():
@@ -82,12 +107,30 @@ def test_a_saved_and_reloaded_da_continues_exactly_as_the_original(tmp_path):
     config = tasks.task1()
     trained = ridax.run(config, seeds=8, steps=60)
     path = tmp_path / "da.npz"
-    reports.save_da(path, config, trained)
-    loaded = reports.load_da(path, config, np.arange(8))
+    reports.save_da(path, config, trained, [{"task": "task1", "steps": 60}])
+    loaded, metadata = reports.load_da(path, config, np.arange(8))
+    assert metadata["history"] == [{"task": "task1", "steps": 60}]
     original = ridax.run(config, seeds=8, steps=40, learner=trained.final.learner)
     reloaded = ridax.run(config, seeds=8, steps=40, learner=loaded)
     for a, b in zip(jax_leaves(original), jax_leaves(reloaded)):
         np.testing.assert_array_equal(a, b)
+
+
+def test_task3_from_a_loaded_task2_da_matches_its_own_pretraining(tmp_path):
+    """Item 5: task-2 DAs trained inside the task-3 program, or saved by a task-2 run and loaded,
+    are the same DAs. The two are different compiled programs, so XLA may round the last bits
+    differently (README); the weights agree to float precision after 20 steps of task 2."""
+    seeds, pretrain_steps = np.arange(6), 20
+    pretrained = ridax.run(tasks.task2(), seeds=seeds, steps=pretrain_steps, record="bins")
+    path = tmp_path / "task2.npz"
+    reports.save_da(path, tasks.task2(), pretrained, [{"task": "task2", "steps": pretrain_steps}])
+    config = tasks.task3(pretrain_steps=0)
+    loaded, _ = reports.load_da(path, config, seeds)
+    from_file = ridax.run(config, seeds=seeds, steps=1, learner=loaded)
+    in_run = ridax.run(tasks.task3(pretrain_steps=pretrain_steps), seeds=seeds, steps=1)
+    np.testing.assert_array_equal(from_file.winner, in_run.winner)
+    for a, b in zip(jax_leaves(from_file.final.learner), jax_leaves(in_run.final.learner)):
+        np.testing.assert_allclose(a, b, rtol=1e-5, atol=1e-5)
 
 
 def jax_leaves(result):
@@ -95,11 +138,39 @@ def jax_leaves(result):
     return [np.asarray(x) for x in jax.tree.leaves(result)]
 
 
-def test_a_da_checkpoint_of_another_shape_is_refused(tmp_path):
-    path = tmp_path / "da1.npz"
-    reports.save_da(path, tasks.task1(), ridax.run(tasks.task1(), seeds=4, steps=5))
-    with pytest.raises(ValueError):
-        reports.load_da(path, tasks.task2(), np.arange(4))  # 30 inputs, not 15
+def _saved_task1_da(path, learner=None):
+    config = tasks.task1(learner=learner)
+    reports.save_da(path, config, ridax.run(config, seeds=4, steps=5), [{"task": "task1", "steps": 5}])
+
+
+def test_a_da_checkpoint_of_another_input_layout_is_refused(tmp_path):
+    _saved_task1_da(tmp_path / "da1.npz")
+    with pytest.raises(ValueError, match="da_inputs"):
+        reports.load_da(tmp_path / "da1.npz", tasks.task2(), np.arange(4))  # 30 inputs, not 15
+
+
+def test_a_da_checkpoint_of_another_learner_is_refused(tmp_path):
+    from ridax.learners.rrnn import RRNN
+
+    _saved_task1_da(tmp_path / "printed.npz", learner=RRNN(critic="printed"))
+    with pytest.raises(ValueError, match="learner_static"):
+        reports.load_da(tmp_path / "printed.npz", tasks.task1(), np.arange(4))
+    _saved_task1_da(tmp_path / "fast.npz", learner=RRNN(action_rate=0.9))  # numeric: goes on with the run's
+    reports.load_da(tmp_path / "fast.npz", tasks.task1(), np.arange(4))
+
+
+def test_a_ridax_checkpoint_that_holds_no_das_is_refused(tmp_path):
+    path = tmp_path / "other.npz"
+    checkpoint.save(path, {"x": np.zeros(3, np.float32)}, {"kind": "something-else"})
+    with pytest.raises(ValueError, match="not of trained DAs"):
+        reports.load_da(path, tasks.task1(), np.arange(4))
+
+
+def test_legs_a_run_did_not_finish_are_marked_unfinished():
+    result = ridax.run(tasks.task2(), seeds=3, steps=30, record="bins")
+    taken, found = np.asarray(result.steps_to_light), np.asarray(result.light_found)
+    assert np.all(taken[:, 2:] == -1) and not found[:, 2:].any()
+    assert np.all((taken[:, 0] == -1) | found[:, 0])  # 30 steps < the cap: leg 0 ended only on the light
 
 
 def test_pretrain_phases_must_share_the_da():
@@ -139,7 +210,7 @@ def test_cli_writes_a_light_tasks_arrays_gifs_and_figures(tmp_path):
 @pytest.mark.parametrize("args,flag", [(["task1", "--reinforce", "own-move"], "--reinforce"),
                                        (["task4", "--jog", "nudge"], "--jog"),
                                        (["task2", "--own-history"], "--own-history"),
-                                       (["task2", "--steps", "50"], "--steps"),
+                                       (["task2", "--steps", "0"], "--steps"),
                                        (["task3", "--no-ri"], "--no-ri"),
                                        (["task4", "--sustain", "2"], "--sustain"),
                                        (["task4", "--steps", "100", "--performance-steps", "100"], "--performance-steps"),

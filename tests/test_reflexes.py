@@ -190,3 +190,35 @@ def test_from_function_validation():
         from_function("bad", 3, "not a function")
     with pytest.raises(ValueError, match="reflex bad.bonus"):
         from_function("bad", 3, _spinner, bonus=float("nan"))
+
+
+def test_from_policy_takes_the_inputs_and_learner_of_its_training():
+    teacher = ridax.reflexes.from_policy(((ridax.tasks.task2(), 10),))
+    assert teacher.inputs == ("sonar", "light") and teacher.n_inputs == 30 and teacher.needs_light
+
+
+@pytest.mark.parametrize("kwargs,field", [
+    ({"inputs": ("sonar",)}, "inputs"),                        # task 2's DA reads sonar and light
+    ({"learner": ridax.learners.RRNN(features=8)}, "learner"),  # not the DA it was trained as
+])
+def test_from_policy_refuses_a_teacher_that_does_not_match_its_training(kwargs, field):
+    with pytest.raises(ValueError, match=field):
+        ridax.reflexes.from_policy(((ridax.tasks.task2(), 10),), **kwargs)
+
+
+def test_from_policy_without_training_needs_its_learner_and_inputs():
+    with pytest.raises(ValueError, match="learner and inputs"):
+        ridax.reflexes.from_policy()
+
+
+def test_a_light_reading_teacher_needs_a_light_in_the_apprentices_arena():
+    dark = ridax.arena.from_ascii("....\n....\n....\n", name="dark")
+    teacher = ridax.reflexes.from_policy(learner=ridax.learners.RRNN(), inputs=("sonar", "light"))
+    with pytest.raises(ValueError, match="light"):
+        ridax.tasks.task1(arena=dark).replace(reflexes=(teacher,))
+
+
+def test_a_teacher_cannot_be_a_critic():
+    teacher = ridax.reflexes.from_policy(learner=ridax.learners.RRNN(), inputs=("sonar",))
+    with pytest.raises(ValueError, match="critics"):
+        ridax.tasks.task1().replace(critics=(teacher,))

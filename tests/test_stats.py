@@ -497,3 +497,11 @@ def test_plot_learning_curves_bad_input(tmp_path):
     with pytest.raises(ValueError, match="NaN"):
         plot_learning_curves({"a": np.array([[1.0, np.nan]])}, tmp_path / "x.png")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_ratio_of_means_with_a_zero_denominator_is_infinite_not_huge():
+    from ridax.reports import _ratio_of_means
+
+    assert _ratio_of_means(np.array([[1.0, 0.0], [2.0, 0.0]])) == np.inf
+    assert np.isnan(_ratio_of_means(np.zeros((3, 2))))
+    assert _ratio_of_means(np.array([[1.0, 2.0], [3.0, 2.0]])) == 1.0
