@@ -56,20 +56,28 @@ def fsync_dir(directory: Path) -> None:
 
 @contextlib.contextmanager
 def staged_directory(out: str | os.PathLike):
-    """Yield a hidden staging folder next to ``out`` to write a set of files into. On success
-    they move into ``out`` (created if need be); on any exception the staging folder is
-    removed and ``out`` is left as it was, so no half-written set of outputs remains."""
+    """Yield a hidden staging folder inside ``out`` to write a set of files into. On success
+    they move into ``out``; on any exception the staging folder is removed, and so are ``out``
+    and its parents where this call created them, so no half-written set of outputs remains
+    (files that were in ``out`` before stay as they were)."""
     out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent))
+    created = [p for p in [out, *out.absolute().parents] if not p.exists()]
+    out.mkdir(parents=True, exist_ok=True)
+    stage = Path(tempfile.mkdtemp(prefix=".staging.", suffix=".tmp", dir=out))  # same filesystem as out
     try:
         yield stage
-        out.mkdir(exist_ok=True)
         for item in sorted(stage.iterdir()):
             os.replace(item, out / item.name)
         fsync_dir(out)
-    finally:
+    except BaseException:
         shutil.rmtree(stage, ignore_errors=True)
+        for directory in created:  # deepest first
+            try:
+                directory.rmdir()
+            except OSError:
+                break
+        raise
+    shutil.rmtree(stage, ignore_errors=True)
 
 
 def atomic_write(path: str | os.PathLike, write: Callable[[IO[bytes]], Any]) -> Path:

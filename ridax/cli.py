@@ -231,13 +231,23 @@ def _check_output_paths(args) -> None:
             raise UsageError(f"--save-da: {path} is a directory")
         if not path.parent.is_dir():
             raise UsageError(f"--save-da: {path.parent} is not a directory")
+        import os
+
+        if not os.access(path.parent, os.W_OK | os.X_OK):
+            raise UsageError(f"--save-da: {path.parent} is not writable")
     if args.out:
+        import os
+
         out = Path(args.out)
         if out.exists() and not out.is_dir():
             raise UsageError(f"--out: {out} exists and is not a directory")
-        ancestor = next(p for p in out.absolute().parents if p.exists())
-        if not out.exists() and not ancestor.is_dir():
+        ancestor = out if out.exists() else next(p for p in out.absolute().parents if p.exists())
+        if not ancestor.is_dir():
             raise UsageError(f"--out: {ancestor} is not a directory")
+        if not os.access(ancestor, os.W_OK | os.X_OK):
+            raise UsageError(f"--out: {ancestor} is not writable")
+        if args.save_da and Path(args.save_da).absolute() == out.absolute():
+            raise UsageError(f"--save-da: {args.save_da} is also the --out directory")
 
 
 def _progress(header: str):
@@ -280,7 +290,7 @@ def cmd_light_task(args) -> int:
         loaded_history = [{"task": "task2", "steps": tasks_lib.TASK3_PRETRAIN_STEPS}]
     teacher, teacher_history = None, None
     if args.load_teacher:
-        teacher, metadata = reports.load_da(args.load_teacher, tasks_lib.task1(arena=arena), seeds)
+        teacher, metadata = reports.load_da(args.load_teacher, tasks_lib.task1(arena=arena), seeds, "--load-teacher")
         teacher_history = metadata.get("history", [])
     kwargs = {"steps": args.steps} if args.task in ("task2", "task3") else {}
     if args.task == "task2" and args.leg_steps is not None:
@@ -349,6 +359,8 @@ def cmd_run(args) -> int:
             raise UsageError(f"{flag}: only for {' and '.join(allowed)}, not {args.task}")
     if args.seeds < 1:
         raise UsageError(f"--seeds: must be at least 1, got {args.seeds}")
+    if args.no_ri and args.sustain is not None:
+        raise UsageError("--sustain: with --no-ri there is no collision RI to keep control")
     if args.sustain is None:
         args.sustain = 1
     if args.task == "task2" and args.leg_steps is not None and args.leg_steps < 1:
@@ -384,7 +396,8 @@ def cmd_run(args) -> int:
                 loaded_history = metadata.get("history", [])
 
     runs, summaries = [], {}
-    print(f"ridax run {args.task}: {args.seeds} seeds x {args.steps} steps, arena {configs[0][1].arena.name!r}")
+    loaded = f"; DAs from {args.load_da} ({reports.describe_history(loaded_history)})" if args.load_da else ""
+    print(f"ridax run {args.task}: {args.seeds} seeds x {args.steps} steps, arena {configs[0][1].arena.name!r}{loaded}")
     print(f"{'vehicle':<9} {'collisions/100 [95% CI]':<28} {'first third':<26} {'last third':<26} thesis/100")
     for label, config, thesis in configs:
         result = ridax.run(config, seeds=args.seeds, steps=args.steps, learner=learners.get(label))

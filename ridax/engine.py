@@ -468,10 +468,12 @@ def init_learner(config: VehicleConfig, seed, learner_params):
 
 
 def make_run_one(config: VehicleConfig, steps: int, record: str = "full"):
-    """A pure function ``run_one(seed, params, learner=None) -> Result`` for one vehicle.
+    """A pure function ``run_one(seed, params, learner=None, teachers=None) -> Result`` for one vehicle.
 
     ``learner``: a DA state to start from (a trained DA) instead of a fresh one. With
     ``config.pretrain``, the DA first runs those phases (their own default params).
+    ``teachers``: {name: state} for trained-DA RIs (``from_policy``), used instead of
+    training them, and required for those without ``trained_on``.
     """
     init, step = make_vehicle(config)
     n_components = len(config.reflexes) + 1
@@ -500,7 +502,8 @@ def make_run_one(config: VehicleConfig, steps: int, record: str = "full"):
                 teachers[k] = teacher_states[reflex.name]
             elif reflex.trained_on:  # train it here, from its own fresh DA
                 first = reflex.trained_on[0][0]
-                teachers[k] = _pretrained_learner(reflex.trained_on, seed, init_learner(first, seed, first.params().learner))
+                teachers[k] = _pretrained_learner(reflex.trained_on, seed, init_learner(first, seed, first.params().learner),
+                                                  teacher_states)
             else:
                 raise ValueError(f"teachers: give the trained DA of reflex {reflex.name!r} (it has no trained_on)")
         state = init(seed, params, learner_state, teachers)
@@ -543,7 +546,8 @@ def make_run(config: VehicleConfig, steps: int, record: str = "full", with_learn
     argument, {trained-DA RI name: its states}; both with a leading seed axis.
 
     Seeds are vmapped; params are shared by all seeds (vmap ``run_fn`` over a params pytree
-    with a leading axis for a grid). Cached per (config, steps, record): one compile each.
+    with a leading axis for a grid). Cached per (config, steps, record, with_learner,
+    with_teachers): one compile each.
     ``run_fn`` is compiled with XLA options that keep each seed's arithmetic independent of
     the batch size, so it must be the outermost ``jit``; to embed a run in your own jitted
     program, use the unjitted :func:`make_run_one` instead.
@@ -633,15 +637,21 @@ def _check_states(field: str, template, states, n_seeds: int, what: str):
 
 
 def policy_reflexes(config: VehicleConfig) -> dict:
-    """{name: PolicyReflex} of `config`'s trained-DA RIs, its pretraining phases' included."""
+    """{name: [PolicyReflex, ...]}: every trained-DA RI of `config`, of its pretraining phases
+    and of those RIs' own training phases, by name."""
     found = {}
     for reflex in config.reflexes:
         if isinstance(reflex, PolicyReflex):
-            found[reflex.name] = reflex
+            found.setdefault(reflex.name, []).append(reflex)
+            phases = reflex.trained_on
+        else:
+            continue
+        for phase_config, _ in phases:
+            for name, reflexes in policy_reflexes(phase_config).items():
+                found.setdefault(name, []).extend(reflexes)
     for phase_config, _ in config.pretrain:
-        for name, reflex in policy_reflexes(phase_config).items():
-            if found.setdefault(name, reflex) != reflex:
-                raise ValueError(f"reflexes: two different trained-DA RIs are both named {name!r}")
+        for name, reflexes in policy_reflexes(phase_config).items():
+            found.setdefault(name, []).extend(reflexes)
     return found
 
 
@@ -661,11 +671,14 @@ def check_teachers(config: VehicleConfig, teachers, n_seeds: int) -> dict:
         if name not in policies:
             raise ValueError(f"teachers: {name!r} is not a trained-DA RI of this vehicle "
                              f"(those are {sorted(policies) or 'none'})")
-    for name, reflex in policies.items():
-        if name not in teachers and not reflex.trained_on:
+        shapes = {(r.learner, r.n_inputs) for r in policies[name]}
+        if len(shapes) > 1:
+            raise ValueError(f"teachers: the trained-DA RIs named {name!r} are different DAs; give them other names")
+    for name, reflexes in policies.items():
+        if name not in teachers and any(not r.trained_on for r in reflexes):
             raise ValueError(f"teachers: give the trained DA of reflex {name!r} (it has no trained_on)")
-    return {name: _check_states(f"teachers[{name!r}]", teacher_template(policies[name]), states, n_seeds,
-                                policies[name].learner.name) for name, states in teachers.items()}
+    return {name: _check_states(f"teachers[{name!r}]", teacher_template(policies[name][0]), states, n_seeds,
+                                policies[name][0].learner.name) for name, states in teachers.items()}
 
 
 def run(config: VehicleConfig, seeds=1, steps: int = 100, params=None, record: str = "full",
@@ -696,7 +709,7 @@ def run(config: VehicleConfig, seeds=1, steps: int = 100, params=None, record: s
     args = [seed_array]
     if learner is not None:
         args.append(check_learner(config, learner, len(seed_array)))
-    if teachers is not None or any(not r.trained_on for r in policy_reflexes(config).values()):
+    if teachers is not None or any(not r.trained_on for rs in policy_reflexes(config).values() for r in rs):
         args.append(check_teachers(config, teachers if teachers is not None else {}, len(seed_array)))
     run_fn = make_run(config, int(steps), record, learner is not None, teachers is not None)
     if len(_devices(devices)) == 1:

@@ -51,19 +51,26 @@ def save_da(path, config: engine.VehicleConfig, result: engine.Result, history) 
     checkpoint.save(path, jax.device_get(result.final.learner), metadata)
 
 
-def load_da(path, config: engine.VehicleConfig, seeds: np.ndarray):
-    """(trained DAs, metadata) for `config` and exactly these `seeds`; ValueError names a mismatch."""
-    metadata = checkpoint.read_metadata(path)
+def load_da(path, config: engine.VehicleConfig, seeds: np.ndarray, flag: str = "--load-da"):
+    """(trained DAs, metadata) for `config` and exactly these `seeds`; ValueError names a mismatch
+    (its message starts with `flag`)."""
+    try:
+        metadata = checkpoint.read_metadata(path)
+    except ValueError as error:
+        raise ValueError(f"{flag}: {error}") from None
     if metadata.get("kind") != "ridax-da":
-        raise ValueError(f"--load-da: {path} is a ridax checkpoint but not of trained DAs (kind {metadata.get('kind')!r})")
+        raise ValueError(f"{flag}: {path} is a ridax checkpoint but not of trained DAs (kind {metadata.get('kind')!r})")
     stored_seeds = metadata.get("seeds")
     if not isinstance(stored_seeds, list) or len(stored_seeds) != len(seeds):
-        raise ValueError(f"--load-da: {path} holds DAs for {len(stored_seeds or [])} seeds, this run has {len(seeds)}")
+        raise ValueError(f"{flag}: {path} holds DAs for {len(stored_seeds or [])} seeds, this run has {len(seeds)}")
     template = jax.tree.map(lambda s: jax.ShapeDtypeStruct((len(seeds),) + s.shape, s.dtype),
                             engine.learner_template(config))
-    learner, _ = checkpoint.load(path, template, expect=da_metadata(config))
+    try:
+        learner, _ = checkpoint.load(path, template, expect=da_metadata(config))
+    except ValueError as error:
+        raise ValueError(f"{flag}: {error}") from None
     if [int(s) for s in seeds] != stored_seeds:
-        raise ValueError(f"--load-da: {path} was trained on other seeds than this run's")
+        raise ValueError(f"{flag}: {path} was trained on other seeds than this run's")
     return learner, metadata
 
 
@@ -79,11 +86,14 @@ def _run(config, seeds, steps, learner=None, progress=None, label="", teachers=N
 
 
 def _ratio_of_means(samples) -> float:
-    """mean(a) / mean(b) of samples [n, 2]; inf where b's mean is 0 (nan where both are)."""
+    """mean(a) / mean(b) of samples [n, 2]; inf where b's mean is 0 (the ratio is unbounded)."""
     a, b = samples[:, 0].mean(), samples[:, 1].mean()
-    if b == 0:
-        return float("nan") if a == 0 else float("inf")
-    return float(a / b)
+    return float("inf") if b == 0 else float(a / b)
+
+
+def _finite_or_none(x: float):
+    """x for JSON: None where it is not finite (JSON has no inf)."""
+    return float(x) if np.isfinite(x) else None
 
 
 def task2_report(seeds, arena, load=None, leg_steps=tasks.LEG_STEPS, jog="nudge", steps=None, progress=None):
@@ -158,7 +168,9 @@ def task3_report(seeds, arena, load=None, steps=100, start=(3, 2, 7), jog="nudge
                      "own_history": own_history, "steps": steps,
                      "pretrain": "loaded" if load else f"{tasks.TASK3_PRETRAIN_STEPS} steps of task 2"},
         "positive_per_10": {name: _stat(p) for name, p in positive.items()},
-        "ratio_rida_over_no_ri": {"point": float(ratio[0]), "ci95": [float(ratio[1]), float(ratio[2])], "thesis": 2.0},
+        "ratio_rida_over_no_ri": {"point": _finite_or_none(ratio[0]),
+                                  "ci95": [_finite_or_none(ratio[1]), _finite_or_none(ratio[2])], "thesis": 2.0,
+                                  "note": "null: unbounded, a mean of the no-RI vehicle was 0"},
         "fig_7_14": {
             "positive_per_10": np.asarray(rida.positive_per_bin).mean(0).round(3).tolist(),
             "light_ri_activations_per_10": np.asarray(rida.overrides_per_bin)[:, :, 1].mean(0).round(3).tolist(),

@@ -128,8 +128,13 @@ def _child_seeds(seed: int, k: int) -> list[int]:
 
 def _percentile_interval(samples: np.ndarray, confidence: float) -> tuple[float, float]:
     alpha = 1.0 - confidence
+    # +-inf samples (an unbounded statistic, e.g. a ratio over a zero mean) stand in as the
+    # largest floats, so that interpolating between two of them does not give inf - inf = nan
+    big = np.finfo(np.float64).max
+    samples = np.clip(np.asarray(samples, np.float64), -big, big)
     lo, hi = np.percentile(samples, [100.0 * alpha / 2.0, 100.0 * (1.0 - alpha / 2.0)])
-    return float(lo), float(hi)
+    unbounded = lambda v: float(np.copysign(np.inf, v)) if abs(v) >= big / 2 else float(v)  # noqa: E731
+    return unbounded(lo), unbounded(hi)
 
 
 # --------------------------------------------------------------------------

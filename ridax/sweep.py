@@ -45,7 +45,7 @@ Chunk arrays: ``seeds`` uint32 [n], ``points`` int32 [g] (the grid indices of th
 block) and, with the grid axis first, ``collisions_per_bin`` [g, n, B], ``control_per_bin``
 [g, n, B, p + 1], ``positive_per_bin`` and ``negative_per_bin`` [g, n, B] (int8 when
 ``bin_steps`` <= 127, else int16 or int32), and with a legs protocol ``steps_to_light`` and
-``leg_collisions`` int32 [g, n, n_legs] and ``light_found`` bool [g, n, n_legs].
+``leg_collisions`` int32 [g, n, n_legs] and ``light_found`` [g, n, n_legs] (stored as int32, 1 = found).
 
 This module is callable: ``ridax.sweep(...)`` is :func:`sweep`.
 """

@@ -25,6 +25,10 @@ from ridax.reflexes import AVOID_REINFORCEMENTS, JOGS
 STARTS = {"(3,2,7)": (3, 2, 7), "random": None}
 
 
+def _fmt(value) -> str:
+    return "inf" if value is None else f"{value:.2f}"  # the reports write an unbounded ratio as null
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=256)
@@ -50,8 +54,9 @@ def main():
         ratio, positive = summary["ratio_rida_over_no_ri"], summary["positive_per_10"]
         print(f"| {jog} | {reinforce} | {'own (no RI)' if own_history else 'RIDA'} | {start} "
               f"| {positive['RIDA']['mean']:.2f} | {positive['no-RI']['mean']:.2f} "
-              f"| {ratio['point']:.2f} [{ratio['ci95'][0]:.2f}, {ratio['ci95'][1]:.2f}] |", flush=True)
-    points = np.array([r["ratio_rida_over_no_ri"]["point"] for r in rows])
+              f"| {_fmt(ratio['point'])} [{_fmt(ratio['ci95'][0])}, {_fmt(ratio['ci95'][1])}] |", flush=True)
+    points = np.array([np.inf if r["ratio_rida_over_no_ri"]["point"] is None else r["ratio_rida_over_no_ri"]["point"]
+                       for r in rows])
     print(f"ratios range {points.min():.2f} .. {points.max():.2f} (thesis: about 2)")
     if out is not None:
         out.parent.mkdir(parents=True, exist_ok=True)

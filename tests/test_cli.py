@@ -55,6 +55,17 @@ def test_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path, capsys, extra
     assert not out.exists() and list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.parametrize("argv,field", [
+    (["run", "task1", "--no-ri", "--sustain", "3"], "--sustain"),
+    (["run", "task1", "--save-da", "same", "--out", "same"], "--save-da"),
+])
+def test_contradictory_flags_are_refused(tmp_path, capsys, monkeypatch, argv, field):
+    monkeypatch.chdir(tmp_path)
+    code, _, err = run_cli(argv + ["--seeds", "2"], capsys)
+    assert code == 2 and field in err
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_task0_has_no_da_to_save(tmp_path, capsys):
     code, _, err = run_cli(["run", "task0", "--seeds", "2", "--save-da", str(tmp_path / "da.npz")], capsys)
     assert code == 2 and "--save-da" in err

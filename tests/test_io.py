@@ -10,12 +10,12 @@ def test_a_staged_directory_lands_whole(tmp_path):
     with _io.staged_directory(out) as stage:
         _io.atomic_write(stage / "a.json", lambda f: f.write(b"{}"))
         (stage / "b.txt").write_text("b")
-        assert not out.exists()
+        assert [p for p in out.iterdir() if not p.name.startswith(".")] == []  # nothing visible yet
     assert sorted(p.name for p in out.iterdir()) == ["a.json", "b.txt"]
     assert [p.name for p in tmp_path.iterdir()] == ["out"]
 
 
-def test_a_failure_leaves_no_output_and_keeps_what_was_there(tmp_path):
+def test_a_failure_keeps_what_was_there(tmp_path):
     out = tmp_path / "out"
     out.mkdir()
     (out / "old.txt").write_text("old")
@@ -24,4 +24,12 @@ def test_a_failure_leaves_no_output_and_keeps_what_was_there(tmp_path):
             (stage / "new.txt").write_text("new")
             raise RuntimeError("boom")
     assert [p.name for p in out.iterdir()] == ["old.txt"]
-    assert [p.name for p in tmp_path.iterdir()] == ["out"]
+
+
+def test_a_failure_removes_the_folders_it_made(tmp_path):
+    out = tmp_path / "a" / "b" / "out"
+    with pytest.raises(RuntimeError):
+        with _io.staged_directory(out) as stage:
+            (stage / "new.txt").write_text("new")
+            raise RuntimeError("boom")
+    assert list(tmp_path.iterdir()) == []

@@ -96,6 +96,16 @@ def test_a_teacher_without_training_must_be_given_with_the_right_shape(no_compil
         ridax.run(config, seeds=2, steps=10, teachers={"teacher": wrong})
 
 
+def test_teachers_of_the_same_default_name_in_two_phases_still_train_themselves():
+    from ridax.reflexes import CollisionReflex, from_policy
+
+    outer = from_policy(((tasks.task1(), 30),), rank=1)
+    config = tasks.task4_training().replace(reflexes=(outer, CollisionReflex(rank=2)),
+                                           pretrain=((tasks.task4_training(teacher_steps=20), 10),))
+    result = ridax.run(config, seeds=2, steps=10, record="bins")
+    assert np.asarray(result.collisions_per_bin).shape == (2, 1)
+
+
 def test_the_instructor_teaches_during_training():
     result = ridax.run(tasks.task4_training(), seeds=16, steps=tasks.TASK4_TRAINING_STEPS, record="bins")
     overrides = np.asarray(result.overrides_per_bin)

@@ -503,5 +503,7 @@ def test_a_ratio_of_means_with_a_zero_denominator_is_infinite_not_huge():
     from ridax.reports import _ratio_of_means
 
     assert _ratio_of_means(np.array([[1.0, 0.0], [2.0, 0.0]])) == np.inf
-    assert np.isnan(_ratio_of_means(np.zeros((3, 2))))
+    assert _ratio_of_means(np.zeros((3, 2))) == np.inf
     assert _ratio_of_means(np.array([[1.0, 2.0], [3.0, 2.0]])) == 1.0
+    point, lo, hi = S.bootstrap_ci(np.array([[1, 0], [1, 0], [1, 0], [1, 1.0]]), statistic=_ratio_of_means, reps=500)
+    assert point == 4.0 and np.isfinite(lo) and hi == np.inf
