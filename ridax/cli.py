@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -50,8 +51,8 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--no-ri", action="store_true", help="run only the vehicle without reflexive instructors")
     run.add_argument("--seeds", type=int, default=256, help="number of seeds (0..N-1), default 256")
     run.add_argument("--steps", type=int, default=None,
-                     help="time steps per vehicle, default 100 (the thesis); task4: the whole run, training "
-                          "then performance, default 300; task2 runs its legs (--leg-steps)")
+                     help="time steps per vehicle, default 100 (the thesis); task2: default every leg's "
+                          "cap (5 x --leg-steps); task4: the whole run, training then performance, default 300")
     run.add_argument("--leg-steps", type=int, default=None,
                      help="task2: the step cap of each of Table 7-1's five legs, default 400")
     run.add_argument("--performance-steps", type=int, default=None,
@@ -231,13 +232,9 @@ def _check_output_paths(args) -> None:
             raise UsageError(f"--save-da: {path} is a directory")
         if not path.parent.is_dir():
             raise UsageError(f"--save-da: {path.parent} is not a directory")
-        import os
-
         if not os.access(path.parent, os.W_OK | os.X_OK):
             raise UsageError(f"--save-da: {path.parent} is not writable")
     if args.out:
-        import os
-
         out = Path(args.out)
         if out.exists() and not out.is_dir():
             raise UsageError(f"--out: {out} exists and is not a directory")
@@ -263,11 +260,11 @@ def _progress(header: str):
     return progress
 
 
-def _history(args, summary_history=()):
-    """What this run's DAs were trained on, for --save-da."""
+def _history(args, earlier=()):
+    """What this run's DAs were trained on, for --save-da: the `earlier` phases, then this run."""
     if args.task == "task4":
         return [{"task": "task4-training", "steps": args.steps - args.performance_steps}]
-    return list(summary_history) + [{"task": args.task, "steps": args.steps}]
+    return list(earlier) + [{"task": args.task, "steps": args.steps}]
 
 
 def cmd_light_task(args) -> int:
@@ -314,7 +311,7 @@ def cmd_light_task(args) -> int:
     print("\n".join(lines))
     summary["run"] = {"task": args.task, "seeds": args.seeds, "arena": arena.name, "load_da": args.load_da,
                       "load_teacher": args.load_teacher,
-                      "versions": _versions(), **{k: v for k, v in kwargs.items()}}
+                      "versions": _versions(), **kwargs}
     if args.save_da:
         config = reports.REPORTS_CONFIG[args.task](arena)
         first_label = next(iter(results))

@@ -639,17 +639,12 @@ def _check_states(field: str, template, states, n_seeds: int, what: str):
 def policy_reflexes(config: VehicleConfig) -> dict:
     """{name: [PolicyReflex, ...]}: every trained-DA RI of `config`, of its pretraining phases
     and of those RIs' own training phases, by name."""
-    found = {}
+    found, phases = {}, list(config.pretrain)
     for reflex in config.reflexes:
         if isinstance(reflex, PolicyReflex):
             found.setdefault(reflex.name, []).append(reflex)
-            phases = reflex.trained_on
-        else:
-            continue
-        for phase_config, _ in phases:
-            for name, reflexes in policy_reflexes(phase_config).items():
-                found.setdefault(name, []).extend(reflexes)
-    for phase_config, _ in config.pretrain:
+            phases += reflex.trained_on
+    for phase_config, _ in phases:
         for name, reflexes in policy_reflexes(phase_config).items():
             found.setdefault(name, []).extend(reflexes)
     return found
