@@ -73,7 +73,8 @@ import jax  # noqa: E402
 import numpy as np  # noqa: E402
 
 import ridax  # noqa: E402
-from ridax.engine import make_vehicle, shard_seeds  # noqa: E402
+from ridax.devices import shard_seeds  # noqa: E402
+from ridax.engine import make_vehicle  # noqa: E402
 
 sys.path.insert(0, str(HERE))
 import numpy_vehicle  # noqa: E402
@@ -82,7 +83,7 @@ import numpy_vehicle  # noqa: E402
 def time_engine(config, steps, seeds, repeats, budget):
     """(compile_s, best_run_s, calls) for make_run(config, steps, "bins") on placed `seeds`."""
     params = config.params()
-    run_fn = ridax.make_run(config, steps, record="bins")
+    run_fn = ridax.jit(ridax.make_run(config, steps, record="bins"))
     start = time.perf_counter()
     compiled = run_fn.lower(seeds, params).compile()
     compile_s = time.perf_counter() - start

@@ -35,6 +35,7 @@ import numpy as np
 from flax import struct
 
 from ridax import _validate, arena as arena_lib, rng, sensors
+from ridax.devices import resolve as resolve_devices, shard_seeds
 from ridax.arbitration import arbitrate
 from ridax.reflexes import PolicyReflex, Proposal
 from ridax.learners.base import Forward
@@ -45,6 +46,8 @@ RECORDS = ("full", "bins")
 #: and the sonar's binary "wall within near_within steps" units of vehicle 4 (App. D).
 DA_INPUTS = sensors.INPUT_SIZES
 MAX_SEED = 2**32 - 1
+#: Steps of a trial without a legs protocol (7.3.3, 7.4.3: 100 time steps).
+DEFAULT_STEPS = 100
 
 
 @dataclasses.dataclass(frozen=True)
@@ -161,6 +164,11 @@ class VehicleConfig:
         if "legs" in changes and "start" not in changes and changes["legs"]:
             changes["start"] = tuple(changes["legs"][0])
         return dataclasses.replace(self, **changes)
+
+    @property
+    def protocol_steps(self) -> int:
+        """The task's own length: every leg's cap for a legs protocol, else 100 (the thesis's trials)."""
+        return len(self.legs) * self.leg_steps if self.legs else DEFAULT_STEPS
 
     @property
     def light_cell(self) -> tuple[int, int] | None:
@@ -538,51 +546,74 @@ def make_run_one(config: VehicleConfig, steps: int, record: str = "full"):
 
 
 @functools.lru_cache(maxsize=64)
-def make_run(config: VehicleConfig, steps: int, record: str = "full", with_learner: bool = False,
-             with_teachers: bool = False):
-    """One jitted pure function ``run_fn(seeds: uint32 [S], params) -> Result``.
+def make_run(config: VehicleConfig, steps: int | None = None, record: str = "full"):
+    """A pure, un-jitted ``run_fn(seeds: uint32 [S], params, learner=None, teachers=None) -> Result``.
 
-    ``with_learner``: ``run_fn(seeds, params, learner_states)``; ``with_teachers``: a further
-    argument, {trained-DA RI name: its states}; both with a leading seed axis.
+    Like PureJaxRL's ``make_train``: the caller jits, e.g. ``ridax.jit(ridax.make_run(config))``,
+    and may vmap it over a params pytree with a leading grid axis, or call it inside its own
+    ``jit``, ``vmap`` or ``scan``. ``steps`` defaults to the task's own protocol length
+    (:attr:`VehicleConfig.protocol_steps`).
 
-    Seeds are vmapped; params are shared by all seeds (vmap ``run_fn`` over a params pytree
-    with a leading axis for a grid). Cached per (config, steps, record, with_learner,
-    with_teachers): one compile each.
-    ``run_fn`` is compiled with XLA options that keep each seed's arithmetic independent of
-    the batch size, so it must be the outermost ``jit``; to embed a run in your own jitted
-    program, use the unjitted :func:`make_run_one` instead.
+    ``learner``: trained DA states [S, ...] to start from; ``teachers``: {trained-DA RI name:
+    states [S, ...]}. Seeds are vmapped; params are shared by all seeds. Cached per (config,
+    steps, record), so jitting the same returned function twice compiles once.
+
+    Jit it with :func:`ridax.jit`, not ``jax.jit``, to keep each seed's floats independent of
+    the batch size (see :data:`BATCH_INVARIANT_OPTIONS`).
     """
+    steps = config.protocol_steps if steps is None else steps
     _validate.integer("steps", steps, lo=1)
     _validate.choice("record", record, RECORDS)
-    options = _batch_invariant_options()
     run_one = make_run_one(config, steps, record)
-    if with_learner and with_teachers:
-        batched = jax.vmap(run_one, in_axes=(0, None, 0, 0))
-    elif with_learner:
-        batched = jax.vmap(lambda seed, params, learner: run_one(seed, params, learner), in_axes=(0, None, 0))
-    elif with_teachers:
-        batched = jax.vmap(lambda seed, params, teachers: run_one(seed, params, None, teachers), in_axes=(0, None, 0))
-    else:
-        batched = jax.vmap(lambda seed, params: run_one(seed, params), in_axes=(0, None))
-    return jax.jit(batched,
-                   **({"compiler_options": options} if options else {}))
+
+    def run_fn(seeds, params: Params, learner=None, teachers=None) -> Result:
+        return jax.vmap(run_one, in_axes=(0, None, 0, 0))(seeds, params, learner, teachers)
+
+    return run_fn
 
 
 #: XLA:CPU's YNNPACK library fusions (on by default in recent jaxlibs) sum a vmapped dot's
 #: products in an order that depends on the batch size, so a seed's float results changed
 #: with the number of seeds run beside it. Without them XLA's own loops keep each vehicle's
 #: arithmetic the same at any batch size (and task 1 ran faster on the CPU, 1.2 vs 1.9 us).
-_NO_YNN = {"xla_cpu_experimental_ynn_fusion_type": ""}
+#: :func:`jit` passes these to ``jax.jit(..., compiler_options=...)`` where the backend takes them.
+BATCH_INVARIANT_OPTIONS = {"xla_cpu_experimental_ynn_fusion_type": ""}
 
 
-@functools.lru_cache(maxsize=1)
-def _batch_invariant_options():
-    """``_NO_YNN`` where this jaxlib and backend accept it, else None."""
+@functools.lru_cache(maxsize=8)
+def _options_for(platform: str):
+    """BATCH_INVARIANT_OPTIONS where this jaxlib and backend accept them, else None."""
     try:
-        jax.jit(lambda x: x + 1, compiler_options=_NO_YNN)(jnp.int32(0)).block_until_ready()
+        jax.jit(lambda x: x + 1, compiler_options=BATCH_INVARIANT_OPTIONS)(jnp.int32(0)).block_until_ready()
     except Exception:  # an older jaxlib without the option, or a backend that refuses it
         return None
-    return _NO_YNN
+    return BATCH_INVARIANT_OPTIONS
+
+
+def jit(fn, **jit_kwargs):
+    """``jax.jit(fn)`` with the compile options that keep every seed's results independent of
+    the batch size (:data:`BATCH_INVARIANT_OPTIONS`, where the backend accepts them).
+
+    Use it as the outermost jit of any program that runs ridax vehicles, e.g.
+    ``ridax.jit(jax.vmap(run_fn, in_axes=(None, 0)))`` for a grid, or your own training loop
+    that calls :func:`make_vehicle`'s ``step`` in a scan. Compile options apply only to a
+    top-level jit: a ``jax.jit`` nested inside it inherits the outer one's.
+    """
+    options = _options_for(jax.default_backend())
+    if options:
+        jit_kwargs["compiler_options"] = {**options, **jit_kwargs.get("compiler_options", {})}
+    return jax.jit(fn, **jit_kwargs)
+
+
+@functools.lru_cache(maxsize=64)
+def _compiled(config: VehicleConfig, steps: int, record: str):
+    return jit(make_run(config, steps, record))
+
+
+@functools.lru_cache(maxsize=64)
+def _compiled_grid(config: VehicleConfig, steps: int, record: str):
+    """``(seeds [S], params [G, ...]) -> Result [G, S, ...]``, jitted once per config."""
+    return jit(jax.vmap(make_run(config, steps, record), in_axes=(None, 0)))
 
 
 def seeds_array(seeds) -> np.ndarray:
@@ -676,17 +707,19 @@ def check_teachers(config: VehicleConfig, teachers, n_seeds: int) -> dict:
                                 policies[name][0].learner.name) for name, states in teachers.items()}
 
 
-def run(config: VehicleConfig, seeds=1, steps: int = 100, params=None, record: str = "full",
+def run(config: VehicleConfig, seeds=1, steps: int | None = None, params=None, record: str = "full",
         devices=None, learner=None, teachers=None) -> Result:
     """Run every seed of `config` for `steps` steps as one compiled program.
 
     Args:
       config: a :class:`VehicleConfig` (e.g. ``ridax.tasks.task1()``).
       seeds: a count N (seeds 0..N-1) or an array of integer seeds in [0, 2**32).
-      steps: time steps per vehicle.
+      steps: time steps per vehicle; default the task's own protocol length
+        (:attr:`VehicleConfig.protocol_steps`: 100, or every leg's cap for a legs protocol).
       params: numeric hyperparameters (default ``config.params()``).
       record: "full" keeps per-step arrays; "bins" only per-bin counts (memory O(S * T / 10)).
-      devices: devices to shard the seed axis over (default: all local devices).
+      devices: devices to shard the seed axis over: None (all local devices), a count (the
+        first N local devices) or a list.
       learner: trained DA states with a leading seed axis (e.g. ``result.final.learner`` of
         an earlier run, or a loaded checkpoint) to start from instead of fresh DAs.
       teachers: {name: trained DA states with a leading seed axis} for the trained-DA RIs
@@ -698,43 +731,17 @@ def run(config: VehicleConfig, seeds=1, steps: int = 100, params=None, record: s
     if not isinstance(config, VehicleConfig):
         raise ValueError(f"config: expected a VehicleConfig, got {type(config).__name__}")
     seed_array = seeds_array(seeds)
+    n_seeds = len(seed_array)
+    steps = config.protocol_steps if steps is None else steps
     _validate.integer("steps", steps, lo=1)
+    devices = resolve_devices(devices)
     _validate.choice("record", record, RECORDS)
     params = check_params(config, params)
-    args = [seed_array]
     if learner is not None:
-        args.append(check_learner(config, learner, len(seed_array)))
+        learner = check_learner(config, learner, len(seed_array))
     if teachers is not None or any(not r.trained_on for rs in policy_reflexes(config).values() for r in rs):
-        args.append(check_teachers(config, teachers if teachers is not None else {}, len(seed_array)))
-    run_fn = make_run(config, int(steps), record, learner is not None, teachers is not None)
-    if len(_devices(devices)) == 1:
-        placed = [jax.device_put(a, _devices(devices)[0]) for a in args]
-        return run_fn(placed[0], params, *placed[1:])
-    placed = [shard_seeds(a, devices) for a in args]
-    result = run_fn(placed[0], params, *placed[1:])
-    return jax.tree.map(lambda a: a[: len(seed_array)], result)
-
-
-def _devices(devices):
-    return list(devices) if devices is not None else jax.local_devices()
-
-
-def shard_seeds(seed_array, devices=None):
-    """Place seeds (or any pytree with a leading seed axis) on a 1-D mesh over `devices`,
-    padding the seed axis to a multiple of the device count.
-
-    Padding repeats the last seed; :func:`run` slices the padding off again, so results are
-    those of the given seeds alone.
-    """
-    devices = _devices(devices)
-    n = len(devices)
-    mesh = jax.sharding.Mesh(np.array(devices), ("seeds",))
-    sharding = jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec("seeds"))
-
-    def place(a):
-        a = np.asarray(a)
-        padded = int(math.ceil(len(a) / n)) * n
-        a = np.concatenate([a, np.repeat(a[-1:], padded - len(a), axis=0)])
-        return jax.device_put(a, sharding)
-
-    return jax.tree.map(place, seed_array)
+        teachers = check_teachers(config, teachers if teachers is not None else {}, len(seed_array))
+    run_fn = _compiled(config, int(steps), record)
+    seed_array, learner, teachers = shard_seeds((seed_array, learner, teachers), devices)
+    result = run_fn(seed_array, params, learner, teachers)
+    return jax.tree.map(lambda a: a[:n_seeds], result)

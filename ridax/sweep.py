@@ -534,19 +534,9 @@ def _resolve_config(task):
 
 
 def _resolve_devices(devices):
-    import jax
+    from ridax.devices import resolve
 
-    local = jax.local_devices()
-    if devices is None:
-        return local
-    if isinstance(devices, numbers.Integral) and not isinstance(devices, bool):
-        if not 1 <= int(devices) <= len(local):
-            raise ValueError(f"devices: {devices} asked for, {len(local)} local devices available")
-        return local[: int(devices)]
-    devices = list(devices)
-    if not devices:
-        raise ValueError("devices: empty list")
-    return devices
+    return resolve(devices)
 
 
 def _stored_chunking(out: Path):
@@ -795,10 +785,10 @@ def _compute(store, config, steps, seed_array, grid_params, layout, record, chun
         return
     import jax
 
-    from ridax.engine import make_run, shard_seeds
+    from ridax.devices import shard_seeds
+    from ridax.engine import _compiled_grid
 
-    run_fn = make_run(config, steps, "bins")
-    batched = jax.vmap(run_fn, in_axes=(None, 0))  # run_fn stays the outermost jit: no jax.jit here
+    batched = _compiled_grid(config, steps, "bins")
     chunk_seeds, chunk_points = layout["chunk_seeds"], layout["chunk_points"]
     n_points = jax.tree.leaves(grid_params)[0].shape[0] if jax.tree.leaves(grid_params) else 1
     fields = list(record["arrays"])

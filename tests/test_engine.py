@@ -140,8 +140,7 @@ def test_threefry_generator_runs_and_is_deterministic(task1_config, task1_full):
 
 
 def test_params_grid_vmaps_into_one_call(task1_config):
-    run_fn = ridax.make_run(task1_config, STEPS)
-    assert ridax.make_run(task1_config, STEPS) is run_fn  # cached: one compile per config
+    run_fn = ridax.jit(ridax.make_run(task1_config, STEPS))
     base = task1_config.params()
     slow = base.replace(learner=base.learner.replace(action_rate=jnp.float32(0.05)))
     fast = base.replace(learner=base.learner.replace(action_rate=jnp.float32(0.9)))

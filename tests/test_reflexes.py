@@ -162,9 +162,11 @@ def test_from_function_ri_numeric_params_are_swept_without_recompiling():
     params = config.params()
     assert set(params.reflexes[1]) == {"bonus"}
     swept = params.replace(reflexes=(params.reflexes[0], {"bonus": jnp.float32(-0.5)}))
-    run_fn = ridax.make_run(config, STEPS)
+    from ridax import engine
+
+    compiled = engine._compiled(config, STEPS, "full")
     result = ridax.run(config, seeds=N_SEEDS, steps=STEPS, params=swept)
-    assert ridax.make_run(config, STEPS) is run_fn
+    assert engine._compiled(config, STEPS, "full") is compiled and compiled._cache_size() == 1
     np.testing.assert_array_equal(result.reinforcement, -0.5)
     np.testing.assert_array_equal(result.negative_per_bin, [[10, 10, 5]] * N_SEEDS)
 
