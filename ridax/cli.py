@@ -147,7 +147,8 @@ def _add_sweep_parser(sub) -> None:
 
 
 def _variant_configs(args):
-    from ridax import arena as arena_lib, tasks
+    from ridax import tasks
+    from ridax.worlds.grid import arena as arena_lib
 
     arena = arena_lib.load(args.arena) if args.arena else arena_lib.thesis()
     table = NO_RI_VARIANTS if args.no_ri else VARIANTS
@@ -268,7 +269,8 @@ def _history(args, earlier=()):
 
 
 def cmd_light_task(args) -> int:
-    from ridax import _io, arena as arena_lib, engine, reports, tasks as tasks_lib
+    from ridax import _io, engine, reports, tasks as tasks_lib
+    from ridax.worlds.grid import arena as arena_lib
 
     arena = arena_lib.load(args.arena) if args.arena else arena_lib.thesis()
     seeds = engine.seeds_array(args.seeds)

@@ -1,22 +1,23 @@
-"""The engine: one RIDA vehicle step as a pure function, scanned over time, vmapped over seeds.
+"""The engine: the grid vehicle, scanned over time and vmapped over seeds.
 
     config = ridax.tasks.task1()
-    result = ridax.run(config, seeds=1024, steps=100)
+    result = ridax.run(config, seeds=1024)
 
-Like PureJaxRL's ``make_train``, :func:`make_run` turns a static configuration into one pure
-jitted function ``run_fn(seeds, params) -> Result``; :func:`run` validates its arguments in
-plain Python, shards the seeds over the local devices and calls it.
+Like PureJaxRL's ``make_train``, :func:`make_run` turns a static configuration into one pure,
+un-jitted function ``run_fn(seeds, params) -> Result``; :func:`jit` compiles it with the
+batch-invariant options, and :func:`run` validates its arguments in plain Python, shards the
+seeds over the devices and calls it.
 
-One step, for each vehicle (DESIGN.md, "One step, as data"):
+One step, for each vehicle: the grid world (:class:`ridax.worlds.grid.world.GridWorld`)
+senses, the RIDA core (:func:`ridax.core.rida_step`) decides, the world moves:
 
-    senses  = sonar(pose)                                   (the DA's inputs)
-    phi_DA  = DA.step(x, R_{t-1})                           (learns from step t-1, then acts)
-    senses += whiskers(pose, phi_DA)                        (the whiskers test the DA's move)
-    RI_k    -> Proposal(active, action, R_k)                for each RI
-    action, R, winner = arbitrate(...)                      (precedence masking)
-    pose', blocked = move(pose, action)                    (a reflex's blocked move still turns)
-    collided = blocked, or the DA's attempted move touched a wall
-    R = R_winner, or collision_reinforcement if the DA acted and collided (the DA-only vehicle)
+    senses  = world.sense(pose)                             (the DA's inputs)
+    phi_DA  = DA.step(x, R_{t-1}, teacher_{t-1})            (learns from step t-1, then acts)
+    cascade: RI_k proposes, its whiskers testing the move from below
+    action, R_RI, winner = arbitrate(...)                   (precedence masking)
+    pose', blocked = world.move(pose, action)               (a reflex's blocked move still turns)
+    collided = blocked, or the attempted move that reached the winner touched a wall
+    R_t = R_RI, or, when the DA acted, collision_reinforcement if it collided, else a critic's R
 
 Every seed's random numbers derive from its own integer seed (``ridax.rng``), so a seed's
 results do not depend on the seeds run beside it.
@@ -34,10 +35,12 @@ import jax.numpy as jnp
 import numpy as np
 from flax import struct
 
-from ridax import _validate, arena as arena_lib, rng, sensors
+from ridax import _validate, core, rng
+from ridax.worlds.grid import arena as arena_lib, sensors
 from ridax.devices import resolve as resolve_devices, shard_seeds
-from ridax.arbitration import arbitrate
-from ridax.reflexes import PolicyReflex, Proposal
+from ridax.core import Teacher
+from ridax.reflexes import PolicyReflex
+from ridax.worlds.grid.world import GridWorld, Pose
 from ridax.learners.base import Forward
 from ridax.learners.rrnn import RRNN
 
@@ -171,6 +174,12 @@ class VehicleConfig:
         return len(self.legs) * self.leg_steps if self.legs else DEFAULT_STEPS
 
     @property
+    def world(self) -> GridWorld:
+        """The grid world this vehicle lives in."""
+        return _world(self.arena, self.start, self.light, self.light_threshold, self.light_decay, self.sonar_near,
+                      self.sonar_middle, self.near_within)
+
+    @property
     def light_cell(self) -> tuple[int, int] | None:
         return self.light if self.light is not None else self.arena.light
 
@@ -202,6 +211,11 @@ class VehicleConfig:
         )
 
 
+@functools.lru_cache(maxsize=128)
+def _world(*fields) -> GridWorld:
+    return GridWorld(*fields)  # one per distinct world, so its tables are built once
+
+
 @struct.dataclass
 class Params:
     learner: Any
@@ -220,11 +234,11 @@ class VehicleState:
     learner: Any
     reflexes: tuple
     reinforcement: jnp.ndarray  # float32 [], R for the last step, not yet learned from
-    teacher: jnp.ndarray  # int32 [], the winning RI's action at the last step, -1 if the DA acted
+    teacher: Teacher  # the winning RI's action at the last step, if an RI won
     critics: tuple = ()
     leg: jnp.ndarray = 0  # int32 [], the current leg (legs protocol)
     leg_t: jnp.ndarray = 0  # int32 [], steps taken in the current leg
-    steps_to_goal: jnp.ndarray = 0  # int32 [n_legs], steps each leg took (leg_steps if not found; -1 unfinished)
+    steps_to_light: jnp.ndarray = 0  # int32 [n_legs], steps each leg took (leg_steps if not found; -1 unfinished)
     leg_collisions: jnp.ndarray = 0  # int32 [n_legs]
     light_found: jnp.ndarray = False  # bool [n_legs], the leg ended on the light
 
@@ -290,129 +304,83 @@ class Result:
         return self.collisions_per_bin.sum(-1)
 
 
-def _free_poses(arena: arena_lib.Arena) -> np.ndarray:
-    cells = np.argwhere(~arena.walls)
-    return np.array([(r, c, h) for r, c in cells for h in range(arena_lib.N_HEADINGS)], np.int32)
-
-
 def make_vehicle(config: VehicleConfig):
-    """(init, step) pure functions for one vehicle of `config`.
+    """(init, step) pure functions for one vehicle of `config`: the grid world
+    (:class:`ridax.worlds.grid.world.GridWorld`) driven by the RIDA core (:mod:`ridax.core`).
 
-    init(seed: uint32 [], params, learner=None) -> VehicleState  (learner: a trained DA state)
+    init(seed: uint32 [], params, learner=None, reflex_states=None) -> VehicleState
+      (learner: a trained DA state; reflex_states: {rank index: state} for trained-DA RIs)
     step(state, params) -> (VehicleState, StepRecord)
     """
-    tables = config.arena.tables
-    blocked = jnp.asarray(tables.blocked)
-    sonar_levels = jnp.asarray(sensors.sonar_levels(tables, config.sonar_near, config.sonar_middle))
-    sonar_near = jnp.asarray(sensors.near_binary(tables, config.near_within))
-    light_cell = config.light_cell
-    if light_cell is not None:
-        intensity_np = sensors.light_intensity(config.arena.walls, light_cell, config.light_threshold, config.light_decay)
-        light_intensity = jnp.asarray(intensity_np)
-        light_levels = jnp.asarray(sensors.light_levels(
-            intensity_np, config.sonar_near, config.sonar_middle, config.light_threshold, config.light_decay))
+    world = config.world
     reflexes, critics = config.ranked_reflexes, config.ranked_critics
     learner = config.learner
-    n_inputs = config.n_inputs
     generator = config.rng
-    free_poses = jnp.asarray(_free_poses(config.arena))
     legs = jnp.asarray(np.array(config.legs, np.int32).reshape(-1, 3))
     n_legs = len(config.legs)
-
-    def sense(row, col, heading):
-        senses = {"sonar": sensors.sonar(sonar_levels, row, col, heading),
-                  "sonar_near": sonar_near[row, col, heading]}
-        if light_cell is not None:
-            senses["light"] = sensors.one_hot_levels(light_levels[row, col, heading])
-            senses["light_intensity"] = light_intensity[row, col, heading]
-        return senses
+    light_cell = config.light_cell
 
     def init(seed, params: Params, learner_state=None, reflex_states=None) -> VehicleState:
         seed = jnp.asarray(seed, jnp.uint32)
         if learner_state is None:
             learner_state = init_learner(config, seed, params.learner)
-        if config.start is None:
-            u = rng.uniform(generator, seed, 0, rng.STREAM_START, (1,))[0]
-            index = jnp.minimum((u * free_poses.shape[0]).astype(jnp.int32), free_poses.shape[0] - 1)
-            row, col, heading = free_poses[index, 0], free_poses[index, 1], free_poses[index, 2]
-        else:
-            row, col, heading = (jnp.int32(v) for v in config.start)
+        pose = world.start_pose(rng.uniform(generator, seed, 0, rng.STREAM_START, (1,))[0])
+        agent = core.init_state(
+            learner_state, [reflex_states[k] if reflex_states and k in reflex_states else r.init()
+                            for k, r in enumerate(reflexes)], jnp.int32(0))
         return VehicleState(
-            seed=seed, t=jnp.int32(0), row=row, col=col, heading=heading, learner=learner_state,
-            reflexes=tuple(reflex_states[k] if reflex_states and k in reflex_states else r.init()
-                           for k, r in enumerate(reflexes)),
-            reinforcement=jnp.float32(0.0),
-            teacher=jnp.int32(-1), critics=tuple(r.init() for r in critics),
-            leg=jnp.int32(0), leg_t=jnp.int32(0),
-            steps_to_goal=jnp.full((n_legs,), -1, jnp.int32),
+            seed=seed, t=jnp.int32(0), row=pose.row, col=pose.col, heading=pose.heading, learner=agent.learner,
+            reflexes=agent.reflexes, reinforcement=agent.reinforcement, teacher=agent.teacher,
+            critics=tuple(r.init() for r in critics), leg=jnp.int32(0), leg_t=jnp.int32(0),
+            steps_to_light=jnp.full((n_legs,), -1, jnp.int32),
             leg_collisions=jnp.zeros((n_legs,), jnp.int32), light_found=jnp.zeros((n_legs,), bool),
         )
 
-    def propose_all(components, all_params, all_states, senses, state, da_action, t1):
-        """Each component's proposal, in rank order; each RI's whiskers test the move that
-        would reach the actuators without it (the action from below)."""
-        proposals, new_states, contacts = [], [], []
-        below = da_action
-        for component, component_params, component_state in zip(components, all_params, all_states):
-            whiskers = sensors.whiskers(blocked, state.row, state.col, state.heading, below)
-            u = rng.uniform(generator, state.seed, t1, rng.STREAM_REFLEX + component.rank, (component.n_noise,))
-            proposal, new_state = component.propose(
-                component_params, component_state, dict(senses, whiskers=whiskers), da_action, u)
-            proposal = Proposal(*(jnp.asarray(v) for v in proposal))
-            proposals.append(proposal)
-            new_states.append(new_state)
-            contacts.append(whiskers.any())
-            below = jnp.where(proposal.active, proposal.action, below).astype(jnp.int32)
-        return proposals, tuple(new_states), contacts
+    def noise(components, seed, t, stream):
+        return [rng.uniform(generator, seed, t, stream + c.rank, (c.n_noise,)) for c in components]
 
     def step(state: VehicleState, params: Params):
         t1 = state.t + 1
-        senses = sense(state.row, state.col, state.heading)
-        x = jnp.concatenate([senses[name] for name in config.da_inputs])
-        u_learner = rng.uniform(generator, state.seed, t1, rng.STREAM_LEARNER, (learner.n_noise,))
-        da_action, learner_state = learner.step(
-            params.learner, state.learner, x, state.reinforcement, u_learner, teacher=state.teacher)
-        da_contact = sensors.whiskers(blocked, state.row, state.col, state.heading, da_action).any()
-
-        proposals, reflex_states, contacts = propose_all(
-            reflexes, params.reflexes, state.reflexes, senses, state, da_action, t1)
-        if proposals:
-            stacked = jax.tree.map(lambda *xs: jnp.stack(xs), *proposals)
-            arb = arbitrate(da_action, stacked.active, stacked.action, stacked.reinforcement)
-            action, winner = arb.action, arb.winner
-            index = jnp.maximum(winner - 1, 0)
+        pose = Pose(row=state.row, col=state.col, heading=state.heading)
+        senses = world.sense(pose)
+        probe = world.probe(pose)
+        agent = core.RidaState(learner=state.learner, reflexes=state.reflexes, reinforcement=state.reinforcement,
+                               teacher=state.teacher)
+        decision, agent = core.rida_step(
+            learner, reflexes, params.learner, params.reflexes, agent, world.inputs(senses, config.da_inputs), senses,
+            rng.uniform(generator, state.seed, t1, rng.STREAM_LEARNER, (learner.n_noise,)),
+            noise(reflexes, state.seed, t1, rng.STREAM_REFLEX), probe)
+        action, winner = decision.action, decision.winner
+        da_contact = probe(decision.da_action)["whiskers"].any()
+        if reflexes:
             # A collision is counted when the move that reached the winner was tried and hit.
-            tried_contact = jnp.where(winner > 0, jnp.stack(contacts)[index] & ~stacked.preempts[index], da_contact)
-            ri_reinforcement = arb.reinforcement
+            index = jnp.maximum(winner - 1, 0)
+            contacts = jnp.stack([probed["whiskers"].any() for probed in decision.probes])
+            preempts = jnp.stack([jnp.asarray(p.preempts, bool) for p in decision.proposals])
+            tried_contact = jnp.where(winner > 0, contacts[index] & ~preempts[index], da_contact)
         else:
-            action, winner, tried_contact, ri_reinforcement = da_action, jnp.int32(0), da_contact, jnp.float32(0.0)
+            tried_contact = da_contact
 
-        critic_proposals, critic_states, _ = propose_all(
-            critics, params.critics, state.critics, senses, state, da_action, t1)
-        if critic_proposals:
-            stacked = jax.tree.map(lambda *xs: jnp.stack(xs), *critic_proposals)
-            critic = arbitrate(da_action, stacked.active, stacked.action, stacked.reinforcement)
-            critic_active, critic_reinforcement = critic.winner > 0, critic.reinforcement
-        else:
-            critic_active, critic_reinforcement = jnp.bool_(False), jnp.float32(0.0)
+        # Critics ("simple reinforcement", 7.5, 7.6) reinforce the DA's own move, never act.
+        critic, critic_states = core.decide(critics, params.critics, state.critics, senses, decision.da_action,
+                                            noise(critics, state.seed, t1, rng.STREAM_CRITIC), probe)
 
-        row, col, heading, blocked_move = arena_lib.move(
-            blocked, state.row, state.col, state.heading, action, turn_if_blocked=winner > 0
-        )
+        pose, blocked_move = world.move(pose, action, turn_if_blocked=winner > 0)
+        row, col, heading = pose.row, pose.col, pose.heading
         collided = blocked_move | tried_contact
         da_reinforcement = jnp.where(collided, params.collision_reinforcement,
-                                     jnp.where(critic_active, critic_reinforcement, 0.0))
-        reinforcement = jnp.where(winner > 0, ri_reinforcement, da_reinforcement).astype(jnp.float32)
+                                     jnp.where(critic.winner > 0, critic.reinforcement, 0.0))
+        agent = core.reinforce(agent, decision, da_reinforcement)
 
         leg, leg_t = state.leg, state.leg_t + 1
-        steps_to_goal, leg_collisions, light_found = state.steps_to_goal, state.leg_collisions, state.light_found
+        steps_to_light, leg_collisions, light_found = state.steps_to_light, state.leg_collisions, state.light_found
         if n_legs:
             running = state.leg < n_legs
             on_leg = jnp.arange(n_legs) == state.leg
             leg_collisions = leg_collisions + (on_leg & collided & running)
             reached = jnp.maximum(jnp.abs(row - light_cell[0]), jnp.abs(col - light_cell[1])) <= config.goal_radius
             leg_over = running & (reached | (leg_t >= config.leg_steps))
-            steps_to_goal = jnp.where(on_leg & leg_over, jnp.where(reached, leg_t, config.leg_steps), steps_to_goal)
+            steps_to_light = jnp.where(on_leg & leg_over, jnp.where(reached, leg_t, config.leg_steps), steps_to_light)
             light_found = light_found | (on_leg & leg_over & reached)
             leg = jnp.where(leg_over, state.leg + 1, state.leg)
             next_start = legs[jnp.minimum(leg, n_legs - 1)]
@@ -422,15 +390,14 @@ def make_vehicle(config: VehicleConfig):
             leg_t = jnp.where(leg_over, 0, leg_t)
 
         new_state = VehicleState(
-            seed=state.seed, t=t1, row=row, col=col, heading=heading, learner=learner_state,
-            reflexes=reflex_states, reinforcement=reinforcement,
-            teacher=jnp.where(winner > 0, action, -1).astype(jnp.int32), critics=critic_states,
-            leg=leg, leg_t=leg_t, steps_to_goal=steps_to_goal, leg_collisions=leg_collisions,
-            light_found=light_found,
+            seed=state.seed, t=t1, row=row, col=col, heading=heading, learner=agent.learner,
+            reflexes=agent.reflexes, reinforcement=agent.reinforcement, teacher=agent.teacher,
+            critics=critic_states, leg=leg, leg_t=leg_t, steps_to_light=steps_to_light,
+            leg_collisions=leg_collisions, light_found=light_found,
         )
         record = StepRecord(
-            collided=collided, winner=winner.astype(jnp.int8), reinforcement=reinforcement,
-            pose=jnp.stack([row, col, heading]).astype(jnp.int8), overrode=action != da_action,
+            collided=collided, winner=winner.astype(jnp.int8), reinforcement=agent.reinforcement,
+            pose=jnp.stack([row, col, heading]).astype(jnp.int8), overrode=decision.overrode,
         )
         if n_legs:  # after the last leg the vehicle stops: nothing moves, learns or counts
             running = state.leg < n_legs
@@ -534,7 +501,7 @@ def make_run_one(config: VehicleConfig, steps: int, record: str = "full"):
                 poses=jnp.concatenate([start_pose[None], records.pose]),
             )
         if config.legs:
-            full.update(steps_to_light=state.steps_to_goal, leg_collisions=state.leg_collisions,
+            full.update(steps_to_light=state.steps_to_light, leg_collisions=state.leg_collisions,
                         light_found=state.light_found)
         return Result(
             seeds=state.seed, collisions_per_bin=bins.collisions, control_per_bin=bins.control,

@@ -52,7 +52,7 @@ import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
 from ridax._io import atomic_write
-from ridax.arena import DELTAS
+from ridax.worlds.grid.arena import DELTAS
 
 __all__ = [
     "DELTAS",

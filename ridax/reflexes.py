@@ -6,9 +6,12 @@ optax's init/update pairs:
 - ``n_noise``: how many uniform [0, 1) numbers ``propose`` consumes per step;
 - ``params() -> pytree`` of its numeric parameters (traced, so they can be swept);
 - ``init() -> state``: its per-vehicle state pytree;
-- ``propose(params, state, senses, da_action, u) -> (Proposal, state)``: a pure function of
-  arrays. ``senses`` maps sensor names ("whiskers", "sonar", ...) to this step's readings,
-  ``da_action`` is the DA's tentative action phi_DA (the whiskers test it).
+- ``propose(params, state, senses, below, u) -> (Proposal, state)``: a pure function of
+  arrays. ``senses`` maps sensor names ("whiskers", "sonar", ...) to this step's readings;
+  ``below`` is the action that would reach the actuators without this RI (phi_DA for the
+  lowest-ranked RI; the grid's whiskers test it).
+
+That is the :class:`ridax.core.Reflex` interface; :class:`ridax.core.Proposal` is the bid.
 
 A stateless RI can be written as a plain function and wrapped with :func:`from_function`;
 adding it to a vehicle is ``config.replace(reflexes=config.reflexes + (my_ri,))``.
@@ -18,32 +21,16 @@ Ranks are unique positive integers; the DA is rank 0 and a higher rank wins.
 from __future__ import annotations
 
 import dataclasses
-from typing import Any, Callable, NamedTuple
+from typing import Any, Callable
 
 import jax.numpy as jnp
 import numpy as np
 from flax import struct
 
 from ridax import _validate
-from ridax.arena import ACTIONS
-from ridax.sensors import INPUT_SIZES
-
-
-class Proposal(NamedTuple):
-    """One RI's bid for control in one step.
-
-    active: bool [], the RI's activation function fired (or it is holding control).
-    action: int32 [], its tentative control alpha_k (an index into ``ACTIONS``).
-    reinforcement: float32 [], R_k, sent to the DA if this RI wins.
-    preempts: bool [], the RI took control without the DA's move being tried (it holds
-      control from an earlier step, or acts before moving); a collision is then counted only
-      if the RI's own move is blocked. False when the RI reacts to the DA's attempted move.
-    """
-
-    active: Any
-    action: Any
-    reinforcement: Any
-    preempts: Any = False
+from ridax.core.types import Proposal
+from ridax.worlds.grid.arena import ACTIONS
+from ridax.worlds.grid.sensors import INPUT_SIZES
 
 
 @struct.dataclass
@@ -87,7 +74,7 @@ class CollisionReflex:
     def init(self) -> CollisionState:
         return CollisionState(hold=jnp.int32(0), held_action=jnp.int32(_LEFT))
 
-    def propose(self, params: CollisionParams, state: CollisionState, senses, da_action, u):
+    def propose(self, params: CollisionParams, state: CollisionState, senses, below, u):
         left, right = senses["whiskers"][0], senses["whiskers"][1]
         contact = left | right
         turn_right = jnp.where(left & right, u[0] < 0.5, left)
@@ -134,15 +121,16 @@ class FunctionReflex:
     def init(self):
         return _Empty()
 
-    def propose(self, params, state, senses, da_action, u):
-        proposal = self.fn(params, senses, da_action, u)
+    def propose(self, params, state, senses, below, u):
+        proposal = self.fn(params, senses, below, u)
         if not isinstance(proposal, Proposal):
             proposal = Proposal(*proposal)
         return proposal, state
 
 
 def from_function(name: str, rank: int, fn: Callable, n_noise: int = 0, **numeric: float) -> FunctionReflex:
-    """Wrap ``fn(params, senses, da_action, u) -> Proposal`` as a stateless RI.
+    """Wrap ``fn(params, senses, below, u) -> Proposal`` as a stateless RI (``below``: the
+    action that would reach the actuators without it).
 
     ``numeric`` keyword arguments become its traced parameters (``params[name]``).
     """
@@ -201,10 +189,10 @@ class _LightReflex:
         return LightParams(detect=jnp.float32(self.detect), reward=jnp.float32(self.reward),
                            punishment=jnp.float32(self.punishment))
 
-    def _jogged(self, da_action, direction):
+    def _jogged(self, below, direction):
         """The action after a jog one heading unit in `direction` (-1 left, +1 right)."""
         if self.jog == "nudge":
-            return jnp.clip(da_action + direction, 0, len(ACTIONS) - 1).astype(jnp.int32)
+            return jnp.clip(below + direction, 0, len(ACTIONS) - 1).astype(jnp.int32)
         return jnp.where(direction < 0, _LF, _RF).astype(jnp.int32)
 
 
@@ -224,13 +212,13 @@ class LightSeekingReflex(_LightReflex):
     def init(self):
         return _Empty()
 
-    def propose(self, params: LightParams, state, senses, da_action, u):
+    def propose(self, params: LightParams, state, senses, below, u):
         seen, side = _peripheral_side(senses, params.detect)
-        already = jnp.asarray(_TURN_SIGN)[da_action] == side
-        jog = self._jogged(da_action, side)
+        already = jnp.asarray(_TURN_SIGN)[below] == side
+        jog = self._jogged(below, side)
         proposal = Proposal(
             active=seen,
-            action=jnp.where(already, da_action, jog).astype(jnp.int32),
+            action=jnp.where(already, below, jog).astype(jnp.int32),
             reinforcement=jnp.where(already, params.reward, params.punishment).astype(jnp.float32),
             preempts=seen & ~already,
         )
@@ -274,9 +262,9 @@ class LightAvoidingReflex(_LightReflex):
     def init(self) -> AvoidState:
         return AvoidState(history=jnp.zeros(2, jnp.float32), steps=jnp.int32(0))
 
-    def propose(self, params: LightParams, state: AvoidState, senses, da_action, u):
+    def propose(self, params: LightParams, state: AvoidState, senses, below, u):
         seen, side = _peripheral_side(senses, params.detect)
-        already = jnp.asarray(_TURN_SIGN)[da_action] == -side
+        already = jnp.asarray(_TURN_SIGN)[below] == -side
         jogging = seen & ~already
         total = senses["light_intensity"].sum()
         if self.reinforce == "own-move":
@@ -288,7 +276,7 @@ class LightAvoidingReflex(_LightReflex):
             reinforcement = jnp.where(change < 0, params.reward, jnp.where(change > 0, params.punishment, 0.0))
         proposal = Proposal(
             active=active,
-            action=jnp.where(jogging, self._jogged(da_action, -side), da_action).astype(jnp.int32),
+            action=jnp.where(jogging, self._jogged(below, -side), below).astype(jnp.int32),
             reinforcement=reinforcement.astype(jnp.float32),
             preempts=jogging,
         )
@@ -341,9 +329,9 @@ class PolicyReflex:
         raise ValueError(f"reflex {self.name}: its state is a trained DA's, made by the engine "
                          "(trained_on) or given to ridax.run(..., teachers=)")
 
-    def propose(self, params, state, senses, da_action, u):
+    def propose(self, params, state, senses, below, u):
         action = self.learner.act(state, jnp.concatenate([senses[name] for name in self.inputs]))
-        differs = action != da_action
+        differs = action != below
         return Proposal(active=differs, action=action,
                         reinforcement=jnp.where(differs, params["punishment"], 0.0).astype(jnp.float32),
                         preempts=differs), state

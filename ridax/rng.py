@@ -4,7 +4,7 @@ Two generators, chosen by static config:
 
 - ``"hash"`` (default): a counter-based integer hash (the "lowbias32" finaliser, applied
   three times) turned into uniform floats. Several times cheaper than threefry on the CPU,
-  where random numbers were ~40 % of a step (DESIGN.md, speed notes). The thesis gives no
+  where random numbers were ~40 % of a step. The thesis gives no
   distribution for its noise terms, so uniform noise is a faithful reading.
 - ``"threefry"``: JAX's default PRNG, keyed by ``jax.random.key(seed)`` and folded with the
   step and stream: slower, and a check that results do not hinge on the hash.
@@ -22,6 +22,7 @@ STREAM_INIT = 1
 STREAM_LEARNER = 2
 STREAM_START = 3
 STREAM_REFLEX = 16  # + rank
+STREAM_CRITIC = 1 << 20  # + rank: a critic never shares a reflex's stream
 
 
 def _mix(x):

@@ -6,7 +6,8 @@ Each function returns an immutable :class:`ridax.engine.VehicleConfig`; change a
 
 from __future__ import annotations
 
-from ridax import _validate, arena as arena_lib
+from ridax import _validate
+from ridax.worlds.grid import arena as arena_lib
 from ridax.engine import VehicleConfig
 from ridax.learners.base import Forward
 from ridax.learners.perceptron import Perceptron

@@ -7,7 +7,7 @@ import numpy as np
 from hypothesis import given, settings, strategies as st
 from hypothesis.extra import numpy as hnp
 
-from ridax.arbitration import arbitrate, inhibitions
+from ridax.core.arbitration import arbitrate, inhibitions
 
 # Compiled once per shape; op-by-op eager dispatch of many shapes is what would be slow.
 arbitrate_jit = jax.jit(arbitrate)

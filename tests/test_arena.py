@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from ridax import arena as arena_lib
-from ridax.arena import ACTIONS, DELTAS, N_HEADINGS, TURNS
+from ridax.worlds.grid.arena import ACTIONS, DELTAS, N_HEADINGS, TURNS
 
 from helpers import arena_from, arena_from_walls, assert_physical_trajectory, blocked_of, walk
 

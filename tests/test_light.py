@@ -6,7 +6,7 @@ import pytest
 
 import ridax
 from ridax import arena as arena_lib, reflexes, sensors
-from ridax.arena import ACTIONS
+from ridax.worlds.grid.arena import ACTIONS
 
 
 @pytest.fixture(scope="module")

@@ -9,7 +9,7 @@ from scipy.stats import binomtest
 
 import ridax
 from ridax import rng
-from ridax.arena import ACTIONS
+from ridax.worlds.grid.arena import ACTIONS
 from ridax.reflexes import CollisionReflex, Proposal, from_function
 
 from helpers import N_SEEDS, STEPS, assert_physical_trajectory, blocked_of, run_small

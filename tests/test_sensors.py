@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from ridax import sensors
-from ridax.arena import ACTIONS, N_HEADINGS
+from ridax.worlds.grid.arena import ACTIONS, N_HEADINGS
 
 from helpers import arena_from, blocked_of
 

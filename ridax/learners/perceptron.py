@@ -1,7 +1,7 @@
 """The perceptron DA of vehicle 4 (3.3.3.1.2, 7.7, App. D), taught by the actions of an RI.
 
     a = W^T [x, 1] + zeta,   action = argmax_j a_j
-    W <- W + eta (t - y) [x, 1]      (the delta rule, applied with ``optax.sgd``)
+    W <- W + eta [x, 1] (t - y)^T    (the delta rule)
 
 t is one-hot on the action the winning RI took (the engine's ``teacher`` signal), y one-hot on
 the perceptron's own action; nothing is learned in a step where no RI took control (t = y).
@@ -19,11 +19,11 @@ import dataclasses
 
 import jax
 import jax.numpy as jnp
-import optax
 from flax import struct
 
 from ridax import _validate
-from ridax.arena import N_ACTIONS
+from ridax.core.types import Teacher
+from ridax.worlds.grid.arena import N_ACTIONS
 from ridax.rng import signed
 
 
@@ -83,11 +83,8 @@ class Perceptron:
 
     @staticmethod
     def _delta(params, w, x, target, own):
-        """One delta-rule step with optax.sgd: t, y one-hot (zero rows when untaught)."""
-        gradient = -x[:, None] * (target - own)[None, :]  # of 0.5 |t - y|^2 in the delta rule
-        optimizer = optax.sgd(params.rate)
-        updates, _ = optimizer.update(gradient, optimizer.init(w))
-        return optax.apply_updates(w, updates)
+        """One delta-rule step, W + eta x (t - y)^T: t, y one-hot (zero rows when untaught)."""
+        return w + params.rate * (x[:, None] * (target - own)[None, :])
 
     def end_phase(self, params: PerceptronParams, state: PerceptronState) -> PerceptronState:
         """Offline mode: train on the collected examples, ``epochs`` passes in order."""
@@ -110,8 +107,9 @@ class Perceptron:
     def act(self, state: PerceptronState, x):
         return jnp.argmax(jnp.append(x, 1.0) @ state.w).astype(jnp.int32)
 
-    def step(self, params: PerceptronParams, state: PerceptronState, x, reinforcement, u, teacher=-1):
-        taught = (teacher >= 0) & (state.last_action >= 0)
+    def step(self, params: PerceptronParams, state: PerceptronState, x, reinforcement, u, teacher: Teacher):
+        taught = teacher.taught & (state.last_action >= 0)
+        teacher = teacher.action
         examples, targets, count, w = state.examples, state.targets, state.count, state.w
         if self.mode == "offline":
             slot = jnp.minimum(count, self.buffer - 1)

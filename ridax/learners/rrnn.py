@@ -43,7 +43,7 @@ import jax.numpy as jnp
 from flax import struct
 
 from ridax import _validate
-from ridax.arena import N_ACTIONS
+from ridax.worlds.grid.arena import N_ACTIONS
 from ridax.rng import signed
 
 CRITICS = ("printed", "conventional")
@@ -98,7 +98,6 @@ class RRNN:
     action_noise: float = 0.05
 
     name = "rrnn"
-    n_noise_per_feature = 1
 
     def __post_init__(self):
         _validate.integer("learner.features", self.features, lo=1, hi=4096)
@@ -147,13 +146,16 @@ class RRNN:
             hood_max = jnp.maximum(hood_max, padded[shift: shift + self.features])
         return jnp.where(f >= hood_max, f, 0.0)
 
+    def end_phase(self, params: RRNNParams, state: RRNNState) -> RRNNState:
+        return state
+
     def act(self, state: RRNNState, x):
         """The greedy action for x (no noise, no learning): a trained DA used as an RI."""
         zero = RRNNParams(**{name: jnp.float32(0.0) for name in NUMERIC_FIELDS})
         g = self.features_of(zero, state.v, x, jnp.full(self.features, 0.5, jnp.float32))
         return jnp.argmax(g @ state.w).astype(jnp.int32)
 
-    def step(self, params: RRNNParams, state: RRNNState, x, reinforcement, u, teacher=-1):
+    def step(self, params: RRNNParams, state: RRNNState, x, reinforcement, u, teacher=None):
         """Update for the previous step, then act on x. u: [features + 5] uniforms."""
         g = self.features_of(params, state.v, x, u[: self.features])
         value = g @ state.critic_w + state.critic_b

@@ -9,7 +9,7 @@ from __future__ import annotations
 import jax.numpy as jnp
 import numpy as np
 
-from ridax.arena import N_HEADINGS, ArenaTables, turn
+from ridax.worlds.grid.arena import N_HEADINGS, ArenaTables, turn
 
 #: Headings of the five semi-ring sensors relative to the vehicle's (S0 .. S4).
 RING_ANGLES = np.array([-2, -1, 0, 1, 2], dtype=np.int32)
@@ -103,7 +103,7 @@ def light_intensity(walls: np.ndarray, light: tuple[int, int], threshold: float 
     lies between (the central wall shields one chamber). It reads the photo response of the
     Euclidean distance; 0 when it does not see the light.
     """
-    from ridax.arena import DELTAS
+    from ridax.worlds.grid.arena import DELTAS
 
     h, w = walls.shape
     table = np.zeros((h, w, N_HEADINGS, N_RING), np.float32)
