@@ -110,13 +110,6 @@ class VehicleConfig:
             raise ValueError(f"arena: expected a ridax.arena.Arena, got {type(self.arena).__name__}")
         if not isinstance(self.reflexes, tuple):
             raise ValueError("reflexes: expected a tuple of reflexes")
-        ranks = [r.rank for r in self.reflexes]
-        for rank in ranks:
-            _validate.integer("reflexes.rank", rank, lo=1)
-        duplicates = sorted({r for r in ranks if ranks.count(r) > 1})
-        if duplicates:
-            names = [r.name for r in self.reflexes if r.rank in duplicates]
-            raise ValueError(f"reflexes.rank: components {names} share rank {duplicates[0]}; ranks must be unique")
         if not self.da_inputs or any(name not in DA_INPUTS for name in self.da_inputs):
             raise ValueError(f"da_inputs: {self.da_inputs!r}; each must be one of {sorted(DA_INPUTS)}")
         if not isinstance(self.critics, tuple):
@@ -157,6 +150,11 @@ class VehicleConfig:
             object.__setattr__(self, "start", legs[0])
         if self.start is not None:
             object.__setattr__(self, "start", self.arena.validate_pose(self.start, "start"))
+        world = self.world
+        for field, components in (("reflexes", self.reflexes), ("critics", self.critics)):
+            checkable = tuple(r for r in components if not isinstance(r, PolicyReflex))  # its state is a trained DA's
+            core.check_ranks(components, where=field)
+            core.check_actions(checkable, world.senses_spec(), world.action_spec, where=field)
         _validate.number("collision_reinforcement", self.collision_reinforcement, -1e6, 1e6)
         _validate.integer("sonar_near", self.sonar_near, lo=0)
         _validate.integer("sonar_middle", self.sonar_middle, lo=self.sonar_near)

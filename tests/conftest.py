@@ -35,4 +35,5 @@ def no_compiling(monkeypatch):
 
     def refuse(*args, **kwargs):
         raise AssertionError("make_run was reached: validation did not come first")
-    monkeypatch.setattr(engine, "make_run", refuse)
+    for name in ("make_run", "_compiled", "_compiled_grid"):
+        monkeypatch.setattr(engine, name, refuse)

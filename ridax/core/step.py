@@ -113,12 +113,15 @@ def reinforce(state: RidaState, decision: Decision, reward) -> RidaState:
 
 
 def check_reflexes(reflexes: Sequence, senses_spec: dict, action_spec, where: str = "reflexes") -> tuple:
-    """Validate RIs before tracing; returns them sorted by rank. ValueError names the reflex.
+    """Validate RIs before tracing (:func:`check_ranks`, then :func:`check_actions`); returns
+    them sorted by rank. ValueError names the reflex."""
+    check_ranks(reflexes, where)
+    check_actions(reflexes, senses_spec, action_spec, where)
+    return tuple(sorted(reflexes, key=lambda r: r.rank))
 
-    Checks each implements :class:`Reflex`, ranks are unique positive integers, and each
-    ``propose`` (traced abstractly with ``jax.eval_shape``) returns a Proposal whose action
-    has ``action_spec``'s structure, shapes and dtypes (a pytree of ShapeDtypeStruct or arrays).
-    """
+
+def check_ranks(reflexes: Sequence, where: str = "reflexes") -> None:
+    """Each implements :class:`Reflex`, and ranks are unique positive integers."""
     if not isinstance(reflexes, (tuple, list)):
         raise ValueError(f"{where}: expected a tuple of reflexes, got {type(reflexes).__name__}")
     for reflex in reflexes:
@@ -133,8 +136,14 @@ def check_reflexes(reflexes: Sequence, senses_spec: dict, action_spec, where: st
     if clashes:
         names = [r.name for r in reflexes if r.rank in clashes]
         raise ValueError(f"{where}: components {names} share rank {clashes[0]}; ranks must be unique")
-    want = jax.tree.map(lambda a: jax.ShapeDtypeStruct(jnp.shape(a), jnp.asarray(a).dtype)
-                        if not isinstance(a, jax.ShapeDtypeStruct) else a, action_spec)
+
+
+def check_actions(reflexes: Sequence, senses_spec: dict, action_spec, where: str = "reflexes") -> None:
+    """Each ``propose``, traced abstractly (``jax.eval_shape``) on ``senses_spec`` and
+    ``action_spec`` (pytrees of ShapeDtypeStruct or arrays), runs and proposes actions of the
+    world's structure, shapes and dtype kinds."""
+    want = jax.tree.map(lambda a: a if isinstance(a, jax.ShapeDtypeStruct)
+                        else jax.ShapeDtypeStruct(jnp.shape(a), jnp.asarray(a).dtype), action_spec)
     for reflex in reflexes:
         try:
             proposal, _ = jax.eval_shape(
@@ -147,7 +156,6 @@ def check_reflexes(reflexes: Sequence, senses_spec: dict, action_spec, where: st
         if not _same_layout(got, want):
             raise ValueError(f"{where}: reflex {reflex.name!r} proposes actions shaped {_layout(got)}, but this "
                              f"world's actions are {_layout(want)}")
-    return tuple(sorted(reflexes, key=lambda r: r.rank))
 
 
 def _layout(tree) -> str:

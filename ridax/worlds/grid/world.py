@@ -16,6 +16,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 from flax import struct
@@ -57,12 +58,22 @@ class GridWorld:
     sonar_middle: int = 5
     near_within: int = 3
 
-    action_shape = ()
-    action_dtype = jnp.int32
-
     @property
     def light_cell(self):
         return self.light if self.light is not None else self.arena.light
+
+    def senses_spec(self) -> dict:
+        """The shapes and dtypes of :meth:`sense` and :meth:`probe`'s readings (no tables built)."""
+        f32 = lambda n: jax.ShapeDtypeStruct((n,), jnp.float32)  # noqa: E731
+        spec = {"sonar": f32(INPUTS["sonar"]), "sonar_near": f32(INPUTS["sonar_near"]),
+                "whiskers": jax.ShapeDtypeStruct((2,), jnp.bool_)}
+        if self.light_cell is not None:
+            spec.update(light=f32(INPUTS["light"]), light_intensity=f32(sensors.N_RING))
+        return spec
+
+    @property
+    def action_spec(self):
+        return jax.ShapeDtypeStruct((), jnp.int32)
 
     @functools.cached_property
     def _host_tables(self) -> dict:

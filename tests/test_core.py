@@ -1,0 +1,129 @@
+"""ridax.core: the cascade, the RIDA step and reflex validation, on no world in particular."""
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+import ridax
+from ridax import core
+from ridax.core import Proposal, Teacher
+from ridax.reflexes import CollisionReflex, from_function
+
+
+def _override_when(threshold, rank, to):
+    """A stateless RI over a float action: active when below's first entry exceeds threshold."""
+    def fn(params, senses, below, u):
+        return Proposal(active=below[0] > threshold, action=jnp.full(2, to, jnp.float32),
+                        reinforcement=jnp.float32(-rank))
+    return from_function(f"ri{rank}", rank=rank, fn=fn)
+
+
+def test_each_ri_sees_the_action_from_below():
+    """RI_2 fires on RI_1's action, not on phi_DA: the cascade (each RI tests the move from below)."""
+    ri1 = _override_when(0.5, 1, 2.0)  # phi_DA 1.0 > 0.5: RI_1 proposes 2.0
+    ri2 = _override_when(1.5, 2, -3.0)  # only RI_1's 2.0 exceeds 1.5
+    senses, da = {}, jnp.array([1.0, 1.0])
+    proposals, _, _ = core.cascade((ri1, ri2), ({}, {}), (ri1.init(), ri2.init()), senses, da,
+                                   (jnp.zeros(0), jnp.zeros(0)))
+    assert bool(proposals[0].active) and bool(proposals[1].active)
+    decision, _ = core.decide((ri1, ri2), ({}, {}), (ri1.init(), ri2.init()), senses, da, (jnp.zeros(0),) * 2)
+    np.testing.assert_array_equal(decision.action, [-3.0, -3.0])
+    assert int(decision.winner) == 2 and float(decision.reinforcement) == -2.0 and bool(decision.overrode)
+    alone, _ = core.decide((ri2,), ({},), (ri2.init(),), senses, da, (jnp.zeros(0),))
+    assert int(alone.winner) == 0 and not bool(alone.overrode)  # without RI_1, RI_2 never sees 2.0
+
+
+def test_probe_senses_test_the_action_from_below():
+    seen = []
+
+    def probe(action):
+        seen.append(action)
+        return {"touch": action > 2}
+
+    def pusher(params, senses, below, u):
+        return Proposal(active=jnp.bool_(True), action=jnp.int32(4), reinforcement=jnp.float32(0.0))
+
+    def guard(params, senses, below, u):
+        return Proposal(active=senses["touch"], action=jnp.int32(0), reinforcement=jnp.float32(-1.0))
+
+    ris = (from_function("push", 1, pusher), from_function("guard", 2, guard))
+    decision, _ = core.decide(ris, ({}, {}), tuple(r.init() for r in ris), {}, jnp.int32(1), (jnp.zeros(0),) * 2,
+                              probe)
+    assert [int(a) for a in seen] == [1, 4]  # RI_1 probed phi_DA, RI_2 probed RI_1's action
+    assert int(decision.action) == 0 and int(decision.winner) == 2
+    assert [bool(p["touch"]) for p in decision.probes] == [False, True]
+
+
+class _Counter:
+    """A tiny learner: proposes its step count mod 5 and records what it was taught."""
+
+    name, n_noise = "counter", 0
+
+    def n_init(self, n_inputs):
+        return 0
+
+    def params(self):
+        return {}
+
+    def init(self, params, n_inputs, u_init):
+        return {"t": jnp.int32(0), "last_r": jnp.float32(0.0), "taught": jnp.bool_(False), "target": jnp.int32(-1)}
+
+    def step(self, params, state, x, reinforcement, u, teacher: Teacher):
+        new = {"t": state["t"] + 1, "last_r": reinforcement, "taught": teacher.taught, "target": teacher.action}
+        return (state["t"] % 5).astype(jnp.int32), new
+
+    def act(self, state, x):
+        return jnp.int32(0)
+
+    def end_phase(self, params, state):
+        return state
+
+
+def test_rida_step_routes_one_reinforcement_and_the_teacher_back_to_the_da():
+    learner = _Counter()
+    assert isinstance(learner, core.Learner)
+    ri = from_function("stop-at-3", 1, lambda p, s, below, u: Proposal(below == 3, jnp.int32(0), jnp.float32(-1.0)))
+    state = core.init_state(learner.init({}, 0, None), (ri.init(),), jnp.int32(0))
+    rewards, winners = [], []
+    for t in range(6):
+        decision, state = core.rida_step(learner, (ri,), {}, ({},), state, jnp.zeros(1), {}, jnp.zeros(0),
+                                         (jnp.zeros(0),))
+        winners.append(int(decision.winner))
+        state = core.reinforce(state, decision, reward=jnp.float32(0.5))  # the world's reward for the DA's move
+        rewards.append(float(state.reinforcement))
+    assert winners == [0, 0, 0, 1, 0, 0]
+    assert rewards == [0.5, 0.5, 0.5, -1.0, 0.5, 0.5]  # the RI's R when it won, else the world's
+    # the DA saw, at step 5, the signals of step 4: the RI's -1 and its action 0 as the target
+    decision, state = core.rida_step(learner, (ri,), {}, ({},), state, jnp.zeros(1), {}, jnp.zeros(0), (jnp.zeros(0),))
+    assert bool(state.teacher.taught) is False  # reinforce() has not run for this step yet
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.lists(st.integers(1, 50), min_size=1, max_size=5, unique=True), st.data())
+def test_check_reflexes_sorts_by_rank_and_refuses_clashes(ranks, data):
+    ris = tuple(CollisionReflex(rank=r, name=f"c{r}") for r in ranks)
+    spec = {"whiskers": jax.ShapeDtypeStruct((2,), bool)}
+    ordered = core.check_reflexes(ris, spec, jax.ShapeDtypeStruct((), jnp.int32))
+    assert [r.rank for r in ordered] == sorted(ranks)
+    clash = data.draw(st.sampled_from(ranks))
+    with pytest.raises(ValueError, match="share rank"):
+        core.check_reflexes(ris + (CollisionReflex(rank=clash, name="again"),), spec, jax.ShapeDtypeStruct((), jnp.int32))
+
+
+def test_check_reflexes_names_a_reflex_with_the_wrong_action_structure():
+    drive = {"left": jax.ShapeDtypeStruct((), jnp.float32), "right": jax.ShapeDtypeStruct((), jnp.float32)}
+    with pytest.raises(ValueError, match="reflex 'collision' proposes actions"):
+        core.check_reflexes((CollisionReflex(),), {"whiskers": jax.ShapeDtypeStruct((2,), bool)}, drive)
+    with pytest.raises(ValueError, match="reflex 'collision' failed on this world's senses"):
+        core.check_reflexes((CollisionReflex(),), {}, jax.ShapeDtypeStruct((), jnp.int32))  # no whiskers
+    with pytest.raises(ValueError, match="is not a reflex"):
+        core.check_reflexes(("x",), {}, jax.ShapeDtypeStruct((), jnp.int32))
+
+
+def test_vehicle_config_refuses_a_reflex_whose_actions_do_not_fit_the_grid():
+    vector = from_function("vector", 3, lambda p, s, b, u: Proposal(jnp.bool_(True), jnp.zeros(2), jnp.float32(0)))
+    with pytest.raises(ValueError, match="reflex 'vector'"):
+        ridax.run(ridax.tasks.task1().replace(reflexes=(CollisionReflex(), vector)), seeds=2, steps=5)

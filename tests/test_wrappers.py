@@ -1,0 +1,109 @@
+"""ridax.ReflexWrapper: RIs with a precedence in front of any policy on a gymnax-style environment."""
+from __future__ import annotations
+
+import gymnax
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import ridax
+from ridax.core import Proposal
+from ridax.reflexes import CollisionReflex, from_function
+
+
+@pytest.fixture(scope="module")
+def cartpole():
+    return gymnax.make("CartPole-v1")
+
+
+def _balance(threshold=0.05):
+    def fn(params, senses, below, u):
+        theta = senses["obs"][2]
+        return Proposal(active=jnp.abs(theta) > params["threshold"],
+                        action=jnp.where(theta > 0, 1, 0).astype(jnp.int32), reinforcement=jnp.float32(-1.0))
+    return from_function("balance", rank=1, fn=fn, threshold=threshold)
+
+
+def _rollout(env, params, policy_action, steps=200, n=8, seed=0):
+    def one(key):
+        obs, state = env.reset(key, params)
+
+        def body(state, key):
+            out = env.step(key, state, policy_action, params)
+            return out[1], (out[2], out[-1])
+
+        return jax.lax.scan(body, state, jax.random.split(jax.random.fold_in(key, 1), steps))[1]
+
+    return jax.jit(jax.vmap(one))(jax.random.split(jax.random.key(seed), n))
+
+
+def test_no_reflexes_is_exactly_the_base_environment(cartpole):
+    env, params = cartpole
+    wrapped = ridax.ReflexWrapper(env, ())
+    base_rewards, base_info = _rollout(env, params, 0)
+    rewards, info = _rollout(wrapped, wrapped.default_params, 0)
+    np.testing.assert_array_equal(rewards, base_rewards)
+    for key in base_info:
+        np.testing.assert_array_equal(info[key], base_info[key])
+    assert not np.asarray(info["overrode"]).any() and (np.asarray(info["winner"]) == 0).all()
+
+
+def test_the_reflex_overrides_and_keeps_the_pole_up_longer(cartpole):
+    env, params = cartpole
+    wrapped = ridax.ReflexWrapper(env, (_balance(),))
+    base_rewards, base_info = _rollout(env, params, 0, steps=300, n=16)
+    rewards, info = _rollout(wrapped, wrapped.default_params, 0, steps=300, n=16)
+    overrode, winner, action = (np.asarray(info[k]) for k in ("overrode", "winner", "action"))
+    assert overrode.any()
+    np.testing.assert_array_equal(overrode, (winner == 1) & (action != 0))
+    np.testing.assert_array_equal(info["ri_reinforcement"], np.where(winner == 1, -1.0, 0.0))
+    episodes = lambda i: np.asarray(i["terminated"]).sum()  # noqa: E731
+    assert episodes(info) < episodes(base_info)  # always-left falls fast; the reflex rescues it
+
+
+@pytest.mark.parametrize("mode", ["env", "add", "replace"])
+def test_reward_modes(cartpole, mode):
+    env, params = cartpole
+    wrapped = ridax.ReflexWrapper(env, (_balance(),), reward=mode)
+    rewards, info = _rollout(wrapped, wrapped.default_params, 0, steps=60)
+    won, ri = np.asarray(info["winner"]) > 0, np.asarray(info["ri_reinforcement"])
+    base = 1.0  # CartPole pays 1 per step
+    want = {"env": np.full(won.shape, base), "add": base + np.where(won, ri, 0.0),
+            "replace": np.where(won, ri, base)}[mode]
+    np.testing.assert_allclose(rewards, want)
+
+
+def test_reflex_params_are_traced_and_swept(cartpole):
+    env, _ = cartpole
+    wrapped = ridax.ReflexWrapper(env, (_balance(),))
+    params = wrapped.default_params
+    loose = params.replace(reflexes=({"threshold": jnp.float32(10.0)},))  # never fires
+    _, info = _rollout(wrapped, loose, 0, steps=50)
+    assert not np.asarray(info["overrode"]).any()
+
+
+def test_grid_reflexes_use_the_arena_senses_and_whisker_probe():
+    env = ridax.ArenaEnv(ridax.tasks.task1())
+    wrapped = ridax.ReflexWrapper(env, (CollisionReflex(),))
+    forward = jnp.int32(2)
+    base_rewards, base_info = _rollout(env, env.default_params, forward, steps=100)
+    rewards, info = _rollout(wrapped, wrapped.default_params, forward, steps=100)
+    assert np.asarray(base_info["collided"]).sum() > 0
+    assert np.asarray(info["collided"]).sum() < np.asarray(base_info["collided"]).sum()
+    assert set(np.unique(np.asarray(info["action"])[np.asarray(info["overrode"])])) <= {0, 4}  # L or R
+
+
+def test_bad_input_is_refused_naming_it(cartpole):
+    env, _ = cartpole
+    with pytest.raises(ValueError, match="lacks the gymnax methods"):
+        ridax.ReflexWrapper(object(), ())
+    with pytest.raises(ValueError, match="reward"):
+        ridax.ReflexWrapper(env, (), reward="bonus")
+    vector = from_function("vector", 1, lambda p, s, b, u: Proposal(jnp.bool_(True), jnp.zeros(2), jnp.float32(0)))
+    with pytest.raises(ValueError, match="reflex 'vector' proposes actions"):
+        ridax.ReflexWrapper(env, (vector,))
+    with pytest.raises(ValueError, match="share rank"):
+        ridax.ReflexWrapper(env, (_balance(), _balance()))
+    with pytest.raises(ValueError, match="reflex 'collision' failed"):
+        ridax.ReflexWrapper(env, (CollisionReflex(),))  # CartPole has no whiskers
