@@ -79,7 +79,7 @@ def run_numpy(config, seeds, steps: int):
 
     tables = config.arena.tables
     blocked = tables.blocked
-    sonar_levels = sensors.sonar_levels(tables, config.sonar_near, config.sonar_middle)  # [H, W, 8, 5]
+    sonar_levels = sensors.sonar_levels(tables, config.near_max, config.middle_max)  # [H, W, 8, 5]
     turns, deltas = arena_lib.TURNS, arena_lib.DELTAS
     sensor_offsets = np.arange(sensors.N_RING) * sensors.N_LEVELS
 

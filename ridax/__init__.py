@@ -4,7 +4,7 @@ __version__ = "0.1.0"
 
 from ridax import core, learners  # noqa: E402
 from ridax.worlds.grid import arena, sensors  # noqa: E402
-from ridax import reflexes, engine, tasks  # noqa: E402
+from ridax import protocols, reflexes, engine, tasks  # noqa: E402
 from ridax.engine import Params, Result, VehicleConfig, jit, make_run, run  # noqa: E402
 from ridax.compare import compare_variants  # noqa: E402
 from ridax.worlds.grid.env import ArenaEnv  # noqa: E402
@@ -12,6 +12,6 @@ from ridax.wrappers import ReflexWrapper  # noqa: E402
 from ridax import sweep  # noqa: E402  (a callable module: ridax.sweep(...) runs a sweep)
 
 __all__ = [
-    "arena", "core", "engine", "learners", "reflexes", "sensors", "tasks",
+    "arena", "core", "engine", "learners", "protocols", "reflexes", "sensors", "tasks",
     "ArenaEnv", "Params", "ReflexWrapper", "Result", "VehicleConfig", "compare_variants", "jit", "make_run", "run", "sweep",
 ]

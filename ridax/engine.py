@@ -17,7 +17,7 @@ senses, the RIDA core (:func:`ridax.core.rida_step`) decides, the world moves:
     action, R_RI, winner = arbitrate(...)                   (precedence masking)
     pose', blocked = world.move(pose, action)               (a reflex's blocked move still turns)
     collided = blocked, or the attempted move that reached the winner touched a wall
-    R_t = R_RI, or, when the DA acted, collision_reinforcement if it collided, else a critic's R
+    R_t = R_RI, or, when the DA acted, collision_reinforcement if it collided, else the shaping reflexes' R
 
 Every seed's random numbers derive from its own integer seed (``ridax.rng``), so a seed's
 results do not depend on the seeds run beside it.
@@ -39,6 +39,7 @@ from ridax import _validate, core, rng
 from ridax.worlds.grid import arena as arena_lib, sensors
 from ridax.devices import resolve as resolve_devices, shard_seeds
 from ridax.core import Teacher
+from ridax.protocols import Legs
 from ridax.reflexes import PolicyReflex
 from ridax.worlds.grid.world import GridWorld, Pose
 from ridax.learners.base import Forward
@@ -66,20 +67,18 @@ class VehicleConfig:
       start: the start pose (row, col, heading), or None for a random free pose per seed.
       collision_reinforcement: what the DA receives when its own move collides and no RI
         took control (the DA-only vehicle learns from collision punishment, 7.4.3).
-      sonar_near, sonar_middle: the quantiser's bounds in steps (7.2.3: near <= 1 < middle
-        <= 5 < far).
+      near_max, middle_max: the sonar and light quantiser's bounds in steps (7.2.3: near
+        <= 1 < middle <= 5 < far).
       rng: "hash" or "threefry" (``ridax.rng``).
       bin_steps: the width of the metric bins (the thesis plots per 10 steps).
-      critics: reflexes that never take control, only reinforce: when the DA acts, the
-        highest-ranked active critic's reinforcement reaches it (the "simple reinforcement"
-        of the no-RI comparison vehicles, 7.5, 7.6).
+      shaping: reflexes that never take control and only shape the DA's reward: when the DA
+        acts and does not collide, the highest-ranked active one's reinforcement reaches it
+        (the "simple reinforcement" of the no-RI comparison vehicles, 7.5, 7.6).
       light: (row, col) of the light source, or None for the map's ``L`` (if any).
       light_threshold, light_decay: the photo-resistor response (``sensors.photo_response``).
-      near_within: the "near" distance of the binary sonar input ``sonar_near``.
-      legs: start poses of successive legs (task 2's protocol, 7.5.3); when given, a leg ends
-        when the vehicle comes within ``goal_radius`` (Chebyshev) of the light or after
-        ``leg_steps`` steps, the vehicle is placed at the next start and the same DA learns
-        on; after the last leg the vehicle stops. ``start`` is then ``legs[0]``.
+      near_within: the "near" distance of the binary sonar input group ``sonar_near``.
+      protocol: None, or a :class:`ridax.protocols.Legs` (task 2's successive legs, 7.5.3);
+        ``start`` is then its first start, and the vehicle stops after the last leg.
       pretrain: ((config, steps), ...) phases the DA is trained on first, inside the same
         compiled program (task 3 starts from a DA trained 200 steps on task 2, 7.6.2).
     """
@@ -91,18 +90,16 @@ class VehicleConfig:
     da_inputs: tuple[str, ...] = ("sonar",)
     start: tuple[int, int, int] | None = (2, 2, 0)
     collision_reinforcement: float = -1.0
-    sonar_near: int = 1
-    sonar_middle: int = 5
+    near_max: int = 1
+    middle_max: int = 5
     rng: str = "hash"
     bin_steps: int = 10
-    critics: tuple = ()
+    shaping: tuple = ()
     light: tuple[int, int] | None = None
     light_threshold: float = 2.0
     light_decay: float = 2.0
     near_within: int = 3
-    legs: tuple = ()
-    leg_steps: int = 400
-    goal_radius: int = 0
+    protocol: Legs | None = None
     pretrain: tuple = ()
 
     def __post_init__(self):
@@ -112,11 +109,11 @@ class VehicleConfig:
             raise ValueError("reflexes: expected a tuple of reflexes")
         if not self.da_inputs or any(name not in DA_INPUTS for name in self.da_inputs):
             raise ValueError(f"da_inputs: {self.da_inputs!r}; each must be one of {sorted(DA_INPUTS)}")
-        if not isinstance(self.critics, tuple):
-            raise ValueError("critics: expected a tuple of reflexes")
-        for critic in self.critics:
-            if isinstance(critic, PolicyReflex):
-                raise ValueError(f"critics: {critic.name!r} is a trained-DA RI (from_policy); it can only be a reflex")
+        if not isinstance(self.shaping, tuple):
+            raise ValueError("shaping: expected a tuple of reflexes")
+        for shaper in self.shaping:
+            if isinstance(shaper, PolicyReflex):
+                raise ValueError(f"shaping: {shaper.name!r} is a trained-DA RI (from_policy); it can only be a reflex")
         if self.light is not None:
             try:
                 row, col = (int(v) for v in self.light)
@@ -125,19 +122,17 @@ class VehicleConfig:
             if not self.arena.is_free(row, col):
                 raise ValueError(f"light: ({row}, {col}) is outside arena {self.arena.name!r} or inside a wall")
             object.__setattr__(self, "light", (row, col))
-        needs_light = "light" in self.da_inputs or self.legs or any(
-            getattr(r, "needs_light", False) for r in self.reflexes + self.critics)
+        needs_light = "light" in self.da_inputs or self.protocol is not None or any(
+            getattr(r, "needs_light", False) for r in self.reflexes + self.shaping)
         if needs_light and self.light_cell is None:
             raise ValueError(f"light: this vehicle needs a light, and arena {self.arena.name!r} has no 'L' and no light was given")
         _validate.number("light_threshold", self.light_threshold, 0.0, 1e3, lo_open=True)
         _validate.number("light_decay", self.light_decay, 0.0, 1e3, lo_open=True)
         _validate.integer("near_within", self.near_within, lo=1)
-        if not isinstance(self.legs, tuple):
-            raise ValueError("legs: expected a tuple of (row, col, heading) poses")
-        legs = tuple(self.arena.validate_pose(pose, f"legs[{i}]") for i, pose in enumerate(self.legs))
-        object.__setattr__(self, "legs", legs)
-        _validate.integer("leg_steps", self.leg_steps, lo=1)
-        _validate.integer("goal_radius", self.goal_radius, lo=0)
+        if self.protocol is not None:
+            if not isinstance(self.protocol, Legs):
+                raise ValueError(f"protocol: expected None or a ridax.protocols.Legs, got {type(self.protocol).__name__}")
+            object.__setattr__(self, "protocol", self.protocol.validated(self.arena))
         if not isinstance(self.pretrain, tuple):
             raise ValueError("pretrain: expected a tuple of (VehicleConfig, steps) pairs")
         for i, phase in enumerate(self.pretrain):
@@ -146,44 +141,45 @@ class VehicleConfig:
             _validate.integer(f"pretrain[{i}].steps", phase[1], lo=1)
             if phase[0].learner != self.learner or phase[0].n_inputs != self.n_inputs:
                 raise ValueError(f"pretrain[{i}]: its DA ({phase[0].learner}, {phase[0].n_inputs} inputs) differs from this vehicle's")
-        if legs:
-            object.__setattr__(self, "start", legs[0])
+        if self.protocol is not None:
+            object.__setattr__(self, "start", self.protocol.starts[0])
         if self.start is not None:
             object.__setattr__(self, "start", self.arena.validate_pose(self.start, "start"))
         world = self.world
-        for field, components in (("reflexes", self.reflexes), ("critics", self.critics)):
+        for field, components in (("reflexes", self.reflexes), ("shaping", self.shaping)):
             checkable = tuple(r for r in components if not isinstance(r, PolicyReflex))  # its state is a trained DA's
             core.check_ranks(components, where=field)
             core.check_actions(checkable, world.senses_spec(), world.action_spec, where=field)
         _validate.number("collision_reinforcement", self.collision_reinforcement, -1e6, 1e6)
-        _validate.integer("sonar_near", self.sonar_near, lo=0)
-        _validate.integer("sonar_middle", self.sonar_middle, lo=self.sonar_near)
+        _validate.integer("near_max", self.near_max, lo=0)
+        _validate.integer("middle_max", self.middle_max, lo=self.near_max)
         _validate.choice("rng", self.rng, rng.GENERATORS)
         _validate.integer("bin_steps", self.bin_steps, lo=1)
 
     def replace(self, **changes) -> "VehicleConfig":
-        if "legs" in changes and "start" not in changes and changes["legs"]:
-            changes["start"] = tuple(changes["legs"][0])
+        protocol = changes.get("protocol", self.protocol)
+        if "start" in changes and protocol is not None:
+            raise ValueError("start: a legs protocol starts each leg at its own start; change protocol.starts")
         return dataclasses.replace(self, **changes)
 
     @property
     def protocol_steps(self) -> int:
         """The task's own length: every leg's cap for a legs protocol, else 100 (the thesis's trials)."""
-        return len(self.legs) * self.leg_steps if self.legs else DEFAULT_STEPS
+        return self.protocol.steps if self.protocol is not None else DEFAULT_STEPS
 
     @property
     def world(self) -> GridWorld:
         """The grid world this vehicle lives in."""
-        return _world(self.arena, self.start, self.light, self.light_threshold, self.light_decay, self.sonar_near,
-                      self.sonar_middle, self.near_within)
+        return _world(self.arena, self.start, self.light, self.light_threshold, self.light_decay, self.near_max,
+                      self.middle_max, self.near_within)
 
     @property
     def light_cell(self) -> tuple[int, int] | None:
         return self.light if self.light is not None else self.arena.light
 
     @property
-    def ranked_critics(self) -> tuple:
-        return tuple(sorted(self.critics, key=lambda r: r.rank))
+    def ranked_shaping(self) -> tuple:
+        return tuple(sorted(self.shaping, key=lambda r: r.rank))
 
     @property
     def ranked_reflexes(self) -> tuple:
@@ -205,7 +201,7 @@ class VehicleConfig:
             learner=self.learner.params(),
             reflexes=tuple(r.params() for r in self.ranked_reflexes),
             collision_reinforcement=jnp.float32(self.collision_reinforcement),
-            critics=tuple(r.params() for r in self.ranked_critics),
+            shaping=tuple(r.params() for r in self.ranked_shaping),
         )
 
 
@@ -219,7 +215,7 @@ class Params:
     learner: Any
     reflexes: tuple
     collision_reinforcement: jnp.ndarray
-    critics: tuple = ()
+    shaping: tuple = ()
 
 
 @struct.dataclass
@@ -233,12 +229,8 @@ class VehicleState:
     reflexes: tuple
     reinforcement: jnp.ndarray  # float32 [], R for the last step, not yet learned from
     teacher: Teacher  # the winning RI's action at the last step, if an RI won
-    critics: tuple = ()
-    leg: jnp.ndarray = 0  # int32 [], the current leg (legs protocol)
-    leg_t: jnp.ndarray = 0  # int32 [], steps taken in the current leg
-    steps_to_light: jnp.ndarray = 0  # int32 [n_legs], steps each leg took (leg_steps if not found; -1 unfinished)
-    leg_collisions: jnp.ndarray = 0  # int32 [n_legs]
-    light_found: jnp.ndarray = False  # bool [n_legs], the leg ended on the light
+    shaping: tuple = ()  # the shaping reflexes' states
+    protocol: Any = None  # the protocol's state (ridax.protocols.LegsState), None without one
 
 
 @struct.dataclass
@@ -311,11 +303,10 @@ def make_vehicle(config: VehicleConfig):
     step(state, params) -> (VehicleState, StepRecord)
     """
     world = config.world
-    reflexes, critics = config.ranked_reflexes, config.ranked_critics
+    reflexes, shaping = config.ranked_reflexes, config.ranked_shaping
     learner = config.learner
     generator = config.rng
-    legs = jnp.asarray(np.array(config.legs, np.int32).reshape(-1, 3))
-    n_legs = len(config.legs)
+    protocol = config.protocol
     light_cell = config.light_cell
 
     def init(seed, params: Params, learner_state=None, reflex_states=None) -> VehicleState:
@@ -329,9 +320,7 @@ def make_vehicle(config: VehicleConfig):
         return VehicleState(
             seed=seed, t=jnp.int32(0), row=pose.row, col=pose.col, heading=pose.heading, learner=agent.learner,
             reflexes=agent.reflexes, reinforcement=agent.reinforcement, teacher=agent.teacher,
-            critics=tuple(r.init() for r in critics), leg=jnp.int32(0), leg_t=jnp.int32(0),
-            steps_to_light=jnp.full((n_legs,), -1, jnp.int32),
-            leg_collisions=jnp.zeros((n_legs,), jnp.int32), light_found=jnp.zeros((n_legs,), bool),
+            shaping=tuple(r.init() for r in shaping), protocol=protocol.init() if protocol is not None else None,
         )
 
     def noise(components, seed, t, stream):
@@ -359,46 +348,30 @@ def make_vehicle(config: VehicleConfig):
         else:
             tried_contact = da_contact
 
-        # Critics ("simple reinforcement", 7.5, 7.6) reinforce the DA's own move, never act.
-        critic, critic_states = core.decide(critics, params.critics, state.critics, senses, decision.da_action,
-                                            noise(critics, state.seed, t1, rng.STREAM_CRITIC), probe)
+        # Reward shaping ("simple reinforcement", 7.5, 7.6) reinforces the DA's own move, never acts.
+        shaped, shaping_states = core.decide(shaping, params.shaping, state.shaping, senses, decision.da_action,
+                                             noise(shaping, state.seed, t1, rng.STREAM_SHAPING), probe)
 
         pose, blocked_move = world.move(pose, action, turn_if_blocked=winner > 0)
-        row, col, heading = pose.row, pose.col, pose.heading
         collided = blocked_move | tried_contact
         da_reinforcement = jnp.where(collided, params.collision_reinforcement,
-                                     jnp.where(critic.winner > 0, critic.reinforcement, 0.0))
+                                     jnp.where(shaped.winner > 0, shaped.reinforcement, 0.0))
         agent = core.reinforce(agent, decision, da_reinforcement)
-
-        leg, leg_t = state.leg, state.leg_t + 1
-        steps_to_light, leg_collisions, light_found = state.steps_to_light, state.leg_collisions, state.light_found
-        if n_legs:
-            running = state.leg < n_legs
-            on_leg = jnp.arange(n_legs) == state.leg
-            leg_collisions = leg_collisions + (on_leg & collided & running)
-            reached = jnp.maximum(jnp.abs(row - light_cell[0]), jnp.abs(col - light_cell[1])) <= config.goal_radius
-            leg_over = running & (reached | (leg_t >= config.leg_steps))
-            steps_to_light = jnp.where(on_leg & leg_over, jnp.where(reached, leg_t, config.leg_steps), steps_to_light)
-            light_found = light_found | (on_leg & leg_over & reached)
-            leg = jnp.where(leg_over, state.leg + 1, state.leg)
-            next_start = legs[jnp.minimum(leg, n_legs - 1)]
-            row = jnp.where(leg_over & (leg < n_legs), next_start[0], row)
-            col = jnp.where(leg_over & (leg < n_legs), next_start[1], col)
-            heading = jnp.where(leg_over & (leg < n_legs), next_start[2], heading)
-            leg_t = jnp.where(leg_over, 0, leg_t)
+        protocol_state = state.protocol
+        if protocol is not None:
+            protocol_state, pose = protocol.advance(state.protocol, pose, collided, light_cell)
 
         new_state = VehicleState(
-            seed=state.seed, t=t1, row=row, col=col, heading=heading, learner=agent.learner,
+            seed=state.seed, t=t1, row=pose.row, col=pose.col, heading=pose.heading, learner=agent.learner,
             reflexes=agent.reflexes, reinforcement=agent.reinforcement, teacher=agent.teacher,
-            critics=critic_states, leg=leg, leg_t=leg_t, steps_to_light=steps_to_light,
-            leg_collisions=leg_collisions, light_found=light_found,
+            shaping=shaping_states, protocol=protocol_state,
         )
         record = StepRecord(
             collided=collided, winner=winner.astype(jnp.int8), reinforcement=agent.reinforcement,
-            pose=jnp.stack([row, col, heading]).astype(jnp.int8), overrode=decision.overrode,
+            pose=pose.as_array(), overrode=decision.overrode,
         )
-        if n_legs:  # after the last leg the vehicle stops: nothing moves, learns or counts
-            running = state.leg < n_legs
+        if protocol is not None:  # once the protocol is over the vehicle stops: nothing moves, learns or counts
+            running = protocol.running(state.protocol)
             new_state = jax.tree.map(lambda new, old: jnp.where(running, new, old), new_state, state)
             new_state = new_state.replace(t=t1)
             record = record.replace(collided=record.collided & running, overrode=record.overrode & running,
@@ -498,9 +471,9 @@ def make_run_one(config: VehicleConfig, steps: int, record: str = "full"):
                 collisions=records.collided, winner=records.winner, reinforcement=records.reinforcement,
                 poses=jnp.concatenate([start_pose[None], records.pose]),
             )
-        if config.legs:
-            full.update(steps_to_light=state.steps_to_light, leg_collisions=state.leg_collisions,
-                        light_found=state.light_found)
+        if config.protocol is not None:
+            full.update(steps_to_light=state.protocol.steps_to_light, leg_collisions=state.protocol.leg_collisions,
+                        light_found=state.protocol.light_found)
         return Result(
             seeds=state.seed, collisions_per_bin=bins.collisions, control_per_bin=bins.control,
             positive_per_bin=bins.positive, negative_per_bin=bins.negative, overrides_per_bin=bins.overrides,

@@ -22,7 +22,7 @@ STREAM_INIT = 1
 STREAM_LEARNER = 2
 STREAM_START = 3
 STREAM_REFLEX = 16  # + rank
-STREAM_CRITIC = 1 << 20  # + rank: a critic never shares a reflex's stream
+STREAM_SHAPING = 1 << 20  # + rank: a shaping reflex never shares an RI's stream
 
 
 def _mix(x):

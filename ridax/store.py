@@ -36,6 +36,9 @@ VERSION = 1
 MANIFEST = "manifest.json"
 CHUNK_DIR = "chunks"
 _CHUNK_RE = re.compile(r"chunk_(\d+)\.npz")
+#: The config ``kind`` of a :func:`ridax.sweep.sweep` directory (``ridax.sweep.SWEEP_KIND``): its
+#: chunks are blocks of a [grid points, seeds, ...] layout (see :meth:`SweepStore.read_all`).
+SWEEP_KIND = "ridax.sweep"
 
 
 class StoreError(ValueError):
@@ -65,12 +68,15 @@ _MISSING = object()
 
 
 def _config_diff(old: Any, new: Any, prefix: str = "") -> list[str]:
-    """Dotted key paths where two JSON-normalised configs differ, with both values."""
+    """Dotted key paths where two JSON-normalised configs differ, with both values (lists of
+    one length are compared item by item, their indices in the path)."""
     if isinstance(old, dict) and isinstance(new, dict):
         out = []
         for k in sorted(set(old) | set(new), key=str):
             out += _config_diff(old.get(k, _MISSING), new.get(k, _MISSING), f"{prefix}{k}.")
         return out
+    if isinstance(old, list) and isinstance(new, list) and len(old) == len(new) and old != new:
+        return [line for i, (a, b) in enumerate(zip(old, new)) for line in _config_diff(a, b, f"{prefix}{i}.")]
     if old == new and type(old) is type(new):
         return []
     fmt = lambda v: "<absent>" if v is _MISSING else _short(v)  # noqa: E731
@@ -271,14 +277,25 @@ class SweepStore:
         self.chunk_path(self._index(i)).unlink(missing_ok=True)
 
     def read_all(self, keys: Iterable[str] | None = None) -> dict[str, np.ndarray]:
-        """All chunks' arrays (or just ``keys``) concatenated in chunk order along axis 0."""
+        """All chunks' arrays (or just ``keys``), assembled in chunk order.
+
+        A :func:`ridax.sweep.sweep` directory (config ``kind`` ``"ridax.sweep"``) is assembled
+        on its grid layout, as :meth:`ridax.sweep.SweepResult.load` does: chunk ``i`` holds the
+        seeds of part ``i % n_seed_chunks`` for the grid points of its block, ``seeds`` [n],
+        ``points`` [g] and every other array [g, n, ...]; the result has ``seeds`` [S],
+        ``points`` [G] and every other array [G, S, ...]. Any other store's arrays are
+        concatenated along axis 0.
+        """
         missing = self.missing()
         if missing:
             shown = ", ".join(map(str, missing[:10])) + (", ..." if len(missing) > 10 else "")
             raise StoreError(f"sweep {self.directory} is incomplete: {len(missing)} of {self.n_chunks} "
                              f"chunks missing ({shown})")
+        layout = self._grid_layout()
         want = None if keys is None else list(keys)
         parts: list[dict[str, np.ndarray]] = []
+        grid: dict[str, np.ndarray] = {}
+        filled = None if layout is None else np.zeros((layout["n_points"], layout["n_seeds"]), bool)
         for i in range(self.n_chunks):
             chunk = self.read_chunk(i)
             if want is None:
@@ -287,7 +304,15 @@ class SweepStore:
             if bad_keys:
                 raise StoreError(f"chunk {i} of {self.directory} has arrays {sorted(chunk)}, "
                                  f"expected {sorted(want)}")
-            parts.append({k: chunk[k] for k in want})
+            if layout is None:
+                parts.append({k: chunk[k] for k in want})
+            else:
+                self._place(i, chunk, want, layout, grid, filled)
+        if layout is not None:
+            if not filled.all():
+                raise StoreError(f"the chunks of {self.directory} do not cover every grid point and seed "
+                                 f"({int((~filled).sum())} of {filled.size} missing)")
+            return {k: grid[k] for k in want}
         out = {}
         for k in want:
             try:
@@ -296,3 +321,47 @@ class SweepStore:
                 shapes = sorted({p[k].shape for p in parts})
                 raise StoreError(f"cannot concatenate array {k!r} across chunks (shapes {shapes[:5]}): {e}") from e
         return out
+
+    def _grid_layout(self) -> dict | None:
+        """The chunk layout of a ridax.sweep directory (None for any other store)."""
+        if self.config.get("kind") != SWEEP_KIND:
+            return None
+        try:
+            chunks = self.config["chunks"]
+            layout = {"chunk_seeds": int(chunks["chunk_seeds"]), "n_seed_chunks": int(chunks["n_seed_chunks"]),
+                      "n_points": int(self.config["n_points"]), "n_seeds": int(self.config["seeds"]["count"])}
+        except (KeyError, TypeError, ValueError) as e:
+            raise StoreError(f"{self.directory} is a ridax.sweep directory without a readable chunk layout "
+                             f"(manifest config: {e!r})") from None
+        if min(layout.values()) < 1:
+            raise StoreError(f"{self.directory}: the manifest's chunk layout is invalid ({layout})")
+        return layout
+
+    def _place(self, i: int, chunk: dict, want: list, layout: dict, grid: dict, filled: np.ndarray) -> None:
+        """Put chunk `i` of a ridax.sweep directory into `grid` ({name: [G, S, ...]})."""
+        if "seeds" not in chunk or "points" not in chunk:
+            raise StoreError(f"chunk {i} of {self.directory} has no 'seeds' and 'points' arrays "
+                             f"(has {sorted(chunk)}), so it cannot be placed on the sweep's grid")
+        n_points, n_seeds = layout["n_points"], layout["n_seeds"]
+        s0 = (i % layout["n_seed_chunks"]) * layout["chunk_seeds"]
+        seeds, points = chunk["seeds"], chunk["points"]
+        n = len(seeds) if seeds.ndim == 1 else -1
+        if (n < 1 or points.ndim != 1 or not len(points) or not np.issubdtype(points.dtype, np.integer)
+                or s0 + n > n_seeds or points.min() < 0 or points.max() >= n_points):
+            raise StoreError(f"chunk {i} of {self.directory} does not fit the sweep's layout")
+        for k in want:
+            a = chunk[k]
+            if k in ("seeds", "points"):
+                shape, where = ((n_seeds,), slice(s0, s0 + n)) if k == "seeds" else ((n_points,), points)
+            else:
+                if a.shape[:2] != (len(points), n):
+                    raise StoreError(f"chunk {i} of {self.directory}: array {k!r} has shape {a.shape}, expected "
+                                     f"[{len(points)} points, {n} seeds, ...]")
+                shape, where = (n_points, n_seeds, *a.shape[2:]), (points[:, None], np.arange(s0, s0 + n))
+            if k not in grid:
+                grid[k] = np.zeros(shape, a.dtype)
+            if grid[k].shape != shape or grid[k].dtype != a.dtype:
+                raise StoreError(f"chunk {i} of {self.directory}: array {k!r} is {a.dtype} {list(a.shape)}, "
+                                 f"other chunks' are {grid[k].dtype} [..., {list(grid[k].shape[2:])}]")
+            grid[k][where] = a
+        filled[points[:, None], np.arange(s0, s0 + n)] = True

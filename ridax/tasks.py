@@ -9,6 +9,7 @@ from __future__ import annotations
 from ridax import _validate
 from ridax.worlds.grid import arena as arena_lib
 from ridax.engine import VehicleConfig
+from ridax.protocols import Legs
 from ridax.learners.base import Forward
 from ridax.learners.perceptron import Perceptron
 from ridax.learners.rrnn import RRNN
@@ -68,12 +69,12 @@ def task2(ri: bool = True, arena: arena_lib.Arena | None = None, learner: RRNN |
     """
     base = dict(
         arena=arena or arena_lib.thesis(), learner=learner or RRNN(), da_inputs=("sonar", "light"),
-        legs=TABLE_7_1_STARTS, leg_steps=leg_steps, goal_radius=goal_radius,
+        protocol=Legs(TABLE_7_1_STARTS, leg_steps=leg_steps, goal_radius=goal_radius),
     )
     light_ri = LightSeekingReflex(rank=1, jog=jog)
     if ri:
         return VehicleConfig(name="task2", reflexes=(light_ri, CollisionReflex(rank=2)), **base)
-    return VehicleConfig(name="task2-no-ri", critics=(light_ri,), **base)
+    return VehicleConfig(name="task2-no-ri", shaping=(light_ri,), **base)
 
 
 #: Task 3 starts from a DA trained this many steps on task 2 (7.6.2).
@@ -101,7 +102,7 @@ def task3(ri: bool = True, arena: arena_lib.Arena | None = None, learner: RRNN |
     light_ri = LightAvoidingReflex(rank=1, jog=jog, reinforce=reinforce)
     if ri:
         return VehicleConfig(name="task3", reflexes=(light_ri, CollisionReflex(rank=2)), **base)
-    return VehicleConfig(name="task3-no-ri", critics=(light_ri,), **base)
+    return VehicleConfig(name="task3-no-ri", shaping=(light_ri,), **base)
 
 
 #: Task 4 (7.7): the instructor's training, the apprentice's training and performance phases.

@@ -1,4 +1,4 @@
-"""ridax.arbitration: precedence masking (eqs. 3-2, 3-3, 3-11 .. 3-13) as a pure array function."""
+"""ridax.core.arbitration: precedence masking (eqs. 3-2, 3-3, 3-11 .. 3-13) as a pure function over pytree actions."""
 from __future__ import annotations
 
 import jax
@@ -7,11 +7,20 @@ import numpy as np
 from hypothesis import given, settings, strategies as st
 from hypothesis.extra import numpy as hnp
 
+from ridax.core import Proposal
 from ridax.core.arbitration import arbitrate, inhibitions
 
+
+def arbitrate_arrays(da, active, actions, rewards):
+    """arbitrate with the p proposals given as arrays with a trailing rank axis."""
+    p = np.shape(active)[-1]
+    return arbitrate(da, [Proposal(jnp.asarray(active)[..., k], jnp.asarray(actions)[..., k],
+                                   jnp.asarray(rewards)[..., k]) for k in range(p)])
+
+
 # Compiled once per shape; op-by-op eager dispatch of many shapes is what would be slow.
-arbitrate_jit = jax.jit(arbitrate)
-arbitrate_vmap = jax.jit(jax.vmap(arbitrate))
+arbitrate_jit = jax.jit(arbitrate_arrays)
+arbitrate_vmap = jax.jit(jax.vmap(arbitrate_arrays))
 inhibitions_jit = jax.jit(inhibitions)
 
 
@@ -86,7 +95,7 @@ def test_inhibitions_definition(active):
 
 def test_eager_call_on_plain_arrays_with_batch_axes():
     """No jit needed, and plain Python/NumPy inputs work: two vehicles, three RIs."""
-    result = arbitrate(np.array([1, 2]), np.array([[True, False, True], [False, False, False]]),
+    result = arbitrate_arrays(np.array([1, 2]), np.array([[True, False, True], [False, False, False]]),
                        np.array([[0, 3, 4], [1, 1, 1]]), np.array([[-1.0, 2.0, 0.5], [3.0, 3.0, 3.0]]))
     np.testing.assert_array_equal(result.winner, [3, 0])
     np.testing.assert_array_equal(result.action, [4, 2])
@@ -96,13 +105,45 @@ def test_eager_call_on_plain_arrays_with_batch_axes():
 
 def test_agreeing_ri_leaves_the_action_but_sends_its_reinforcement():
     """7.5.1: an RI proposing the DA's own action changes nothing on the actuators."""
-    result = arbitrate(jnp.int32(3), jnp.array([True]), jnp.array([3]), jnp.array([1.0]))
+    result = arbitrate_arrays(jnp.int32(3), jnp.array([True]), jnp.array([3]), jnp.array([1.0]))
     assert int(result.action) == 3 and int(result.winner) == 1 and float(result.reinforcement) == 1.0
 
 
 def test_inactive_ri_reinforcement_never_leaks():
-    result = arbitrate(jnp.int32(2), jnp.array([False, True, False]), jnp.array([0, 4, 1]),
-                       jnp.array([-5.0, 0.5, 7.0]))
+    result = arbitrate_arrays(jnp.int32(2), jnp.array([False, True, False]), jnp.array([0, 4, 1]),
+                              jnp.array([-5.0, 0.5, 7.0]))
     assert int(result.winner) == 2 and int(result.action) == 4 and float(result.reinforcement) == 0.5
-    none = arbitrate(jnp.int32(2), jnp.array([False, False]), jnp.array([0, 4]), jnp.array([-5.0, 7.0]))
+    none = arbitrate_arrays(jnp.int32(2), jnp.array([False, False]), jnp.array([0, 4]), jnp.array([-5.0, 7.0]))
     assert int(none.winner) == 0 and int(none.action) == 2 and float(none.reinforcement) == 0.0
+
+
+def test_no_reflexes_pass_the_da_action_through():
+    result = arbitrate({"left": jnp.float32(0.5), "right": jnp.float32(-1.0)}, [])
+    assert float(result.action["left"]) == 0.5 and float(result.action["right"]) == -1.0
+    assert int(result.winner) == 0 and float(result.reinforcement) == 0.0 and result.inhibited.shape == (0,)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.tuples(st.booleans(), st.floats(-2, 2, width=32), st.floats(-2, 2, width=32),
+                          st.floats(-1, 1, width=32)), min_size=1, max_size=5),
+       st.floats(-2, 2, width=32), st.floats(-2, 2, width=32))
+def test_pytree_actions_two_drive_commands(bids, da_left, da_right):
+    """A walker-like action, a pair of signed drive speeds: the highest active RI's pair wins
+    whole, never a mix of two RIs' commands."""
+    da = (jnp.float32(da_left), jnp.float32(da_right))
+    proposals = [Proposal(jnp.bool_(a), (jnp.float32(lft), jnp.float32(rgt)), jnp.float32(r)) for a, lft, rgt, r in bids]
+    result = jax.jit(arbitrate)(da, proposals)
+    top = [k for k, bid in enumerate(bids) if bid[0]]
+    want = (bids[top[-1]][1], bids[top[-1]][2], bids[top[-1]][3], len(top) and top[-1] + 1) if top else (
+        da_left, da_right, 0.0, 0)
+    got = (float(result.action[0]), float(result.action[1]), float(result.reinforcement), int(result.winner))
+    assert got == (np.float32(want[0]), np.float32(want[1]), np.float32(want[2]), want[3])
+
+
+def test_vector_actions_keep_their_shape_and_dtype_under_vmap():
+    da = jnp.zeros((3, 4), jnp.float32)  # 3 vehicles, a 4-vector action
+    active = jnp.array([True, False, True])
+    result = jax.vmap(lambda d, a: arbitrate(d, [Proposal(a, jnp.ones(4), jnp.float32(-1.0))]))(da, active)
+    assert result.action.shape == (3, 4) and result.action.dtype == jnp.float32
+    np.testing.assert_array_equal(result.action, [[1] * 4, [0] * 4, [1] * 4])
+    np.testing.assert_array_equal(result.reinforcement, [-1.0, 0.0, -1.0])

@@ -119,4 +119,4 @@ def test_a_light_inside_a_wall_is_refused():
 
 def test_a_leg_start_outside_the_arena_is_refused():
     with pytest.raises(ValueError, match="legs"):
-        ridax.tasks.task2().replace(legs=((3, 2, 7), (12, 2, 0)))
+        ridax.tasks.task2().replace(protocol=ridax.protocols.Legs(((3, 2, 7), (12, 2, 0))))

@@ -222,5 +222,5 @@ def test_a_light_reading_teacher_needs_a_light_in_the_apprentices_arena():
 
 def test_a_teacher_cannot_be_a_critic():
     teacher = ridax.reflexes.from_policy(learner=ridax.learners.RRNN(), inputs=("sonar",))
-    with pytest.raises(ValueError, match="critics"):
-        ridax.tasks.task1().replace(critics=(teacher,))
+    with pytest.raises(ValueError, match="shaping"):
+        ridax.tasks.task1().replace(shaping=(teacher,))

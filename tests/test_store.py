@@ -86,6 +86,18 @@ def test_refuse_other_config(tmp_path):
     assert "extra (stored <absent>, given True)" in msg and "env.name" not in msg
 
 
+def test_refuse_other_config_names_list_items(tmp_path):
+    config = {**CONFIG, "parts": [{"name": "a", "fn": {"code": "111"}}, {"name": "b", "fn": {"code": "222"}}],
+              "grid": [1, 2]}
+    new_store(tmp_path, config=config)
+    other = {**config, "parts": [config["parts"][0], {"name": "b", "fn": {"code": "333"}}], "grid": [1, 2, 3]}
+    with pytest.raises(StoreError) as ei:
+        new_store(tmp_path, config=other)
+    msg = str(ei.value)
+    assert "parts.1.fn.code (stored '222', given '333')" in msg and "parts.0" not in msg
+    assert "grid (stored [1, 2], given [1, 2, 3])" in msg  # lists of other lengths: shown whole
+
+
 def test_refuse_other_n_chunks(tmp_path):
     new_store(tmp_path)
     with pytest.raises(StoreError, match="n_chunks=8, asked for n_chunks=9"):
@@ -176,6 +188,57 @@ def test_read_all_reports_missing_and_bad_keys(tmp_path):
         s.read_all()
     with pytest.raises(StoreError, match="index must be an int in \\[0, 3\\)"):
         s.write_chunk(3, make_chunk(0))
+
+
+def grid_sweep_store(d: Path, n_seeds: int, chunk_seeds: int, n_points: int, chunk_points: int):
+    """A store laid out as ridax.sweep lays one out (chunk i: the seeds of part i % n_seed_chunks
+    for the grid points of block i // n_seed_chunks, arrays [g, n, ...]), and the full arrays."""
+    rng = np.random.default_rng(7)
+    seeds = (np.arange(n_seeds, dtype=np.uint32) * 7 + 3).astype(np.uint32)  # not a range
+    full = {"collisions_per_bin": rng.integers(0, 10, (n_points, n_seeds, 5)).astype(np.int8),
+            "control_per_bin": rng.integers(0, 10, (n_points, n_seeds, 5, 3)).astype(np.int8),
+            "steps_to_light": rng.integers(0, 400, (n_points, n_seeds, 2)).astype(np.int32)}
+    n_seed_chunks, n_point_chunks = -(-n_seeds // chunk_seeds), -(-n_points // chunk_points)
+    layout = {"chunk_seeds": chunk_seeds, "chunk_points": chunk_points, "n_seed_chunks": n_seed_chunks,
+              "n_point_chunks": n_point_chunks, "n_chunks": n_seed_chunks * n_point_chunks}
+    config = {"kind": "ridax.sweep", "n_points": n_points, "chunks": layout,
+              "seeds": {"count": n_seeds, "range": None}}
+    store = SweepStore.create_or_open(d, config, layout["n_chunks"], VERSIONS)
+    for i in reversed(range(layout["n_chunks"])):
+        block, part = divmod(i, n_seed_chunks)
+        s = slice(part * chunk_seeds, (part + 1) * chunk_seeds)
+        points = np.arange(block * chunk_points, min((block + 1) * chunk_points, n_points), dtype=np.int32)
+        store.write_chunk(i, {"seeds": seeds[s], "points": points, **{k: v[points, s] for k, v in full.items()}})
+    return store, {"seeds": seeds, "points": np.arange(n_points, dtype=np.int32), **full}
+
+
+@pytest.mark.parametrize("n_seeds, chunk_seeds, n_points, chunk_points", [
+    (8, 4, 2, 2),   # equal chunks: concatenating on axis 0 gave [4, 4, ...] instead of [2, 8, ...]
+    (10, 4, 3, 2),  # a short last seed part and a short last point block
+    (5, 5, 3, 1),   # one seed part, one point per chunk
+])
+def test_read_all_lays_sweep_chunks_on_the_grid(tmp_path, n_seeds, chunk_seeds, n_points, chunk_points):
+    from ridax.sweep import SWEEP_KIND
+
+    assert SWEEP_KIND == "ridax.sweep"
+    store, want = grid_sweep_store(tmp_path, n_seeds, chunk_seeds, n_points, chunk_points)
+    got = store.read_all()
+    assert got["collisions_per_bin"].shape == (n_points, n_seeds, 5)
+    assert_same(got, want)
+    sub = SweepStore.open(tmp_path).read_all(keys=["control_per_bin"])
+    assert list(sub) == ["control_per_bin"] and np.array_equal(sub["control_per_bin"], want["control_per_bin"])
+
+
+def test_read_all_refuses_sweep_chunks_off_the_layout(tmp_path):
+    store, want = grid_sweep_store(tmp_path, 8, 4, 2, 2)
+    store.write_chunk(1, {"seeds": want["seeds"][4:], "points": np.int32([0, 2]),
+                          **{k: v[:, 4:] for k, v in want.items() if k not in ("seeds", "points")}})
+    with pytest.raises(StoreError, match="chunk 1 of .* does not fit the sweep's layout"):
+        store.read_all()
+    store.write_chunk(1, {"seeds": want["seeds"][4:], "points": np.int32([0, 1]),
+                          **{k: v[:, :3] for k, v in want.items() if k not in ("seeds", "points")}})
+    with pytest.raises(StoreError, match=r"array 'collisions_per_bin' has shape \(2, 3, 5\)"):
+        store.read_all()
 
 
 def test_truncated_chunk_detected(tmp_path):

@@ -158,6 +158,34 @@ def test_grid_is_one_compile_and_matches_separate_runs(grid_sweep):
     assert len({arrays["control_per_bin"][g].tobytes() for g in range(4)}) == 4
 
 
+def test_overrides_per_bin_are_stored(grid_sweep):
+    """The RI activations (steps an RI changed the DA's action) are stored like control_per_bin."""
+    result, _ = grid_sweep
+    p = len(tasks.task1().reflexes)
+    assert "overrides_per_bin" in sweep_lib.BIN_FIELDS and "overrides_per_bin" in result.fields
+    manifest = json.loads((result.directory / "manifest.json").read_text())
+    assert manifest["config"]["arrays"]["overrides_per_bin"] == {"dtype": "int8", "shape": [3, p + 1]}
+    arrays = result.load(["overrides_per_bin", "control_per_bin"])
+    assert arrays["overrides_per_bin"].shape == (4, N_SEEDS, 3, p + 1) == arrays["control_per_bin"].shape
+    assert arrays["overrides_per_bin"].dtype == np.int8
+    for g, point in enumerate(result.points):
+        reference = ridax.run(point_config(point), seeds=N_SEEDS, steps=STEPS, record="bins")
+        assert np.array_equal(arrays["overrides_per_bin"][g], np.asarray(reference.overrides_per_bin)), point
+    overrides = arrays["overrides_per_bin"].astype(np.int32)
+    assert overrides[..., 1].sum() > 0  # the collision RI acted, so the figure has something to draw
+    assert (overrides <= arrays["control_per_bin"]).all() and overrides[..., 0].sum() == 0
+
+
+def test_store_read_all_matches_load(grid_sweep):
+    """SweepStore.read_all lays a sweep's chunks out on [grid points, seeds, ...], as load does."""
+    result, _ = grid_sweep
+    arrays = result.store.read_all()
+    loaded = result.load()
+    assert np.array_equal(arrays.pop("points"), np.arange(len(result.points)))
+    assert_same_arrays(arrays, loaded)
+    assert list(result.store.read_all(keys=["collisions_per_bin"])) == ["collisions_per_bin"]
+
+
 def test_new_values_and_explicit_seeds_reuse_the_program(grid_sweep, tmp_path):
     other = {"learner.action_rate": [0.1, 0.9], "collision.sustain": [2, 5]}
     _, n = count_compiles(lambda: ridax.sweep("task1", seeds=N_SEEDS, steps=STEPS, grid=other, out=tmp_path / "v",
@@ -191,6 +219,84 @@ def test_rerun_of_a_complete_sweep_changes_nothing(grid_sweep):
     again, n = count_compiles(lambda: ridax.sweep("task1", seeds=N_SEEDS, steps=STEPS, grid=GRID,
                                                   out=result.directory, progress=False))  # chunking from the store
     assert n == 0 and digest(result.directory) == before and again.points == result.points
+
+
+# ---------------------------------------------------------------------------- functions in the manifest
+IDENTITY_SOURCE = """
+import jax.numpy as jnp
+def forward(params, senses, da_action, u, scale=SCALE):
+    return jnp.{op}(senses["sonar"][8] * scale + LIMIT)
+"""
+
+
+def _exec_forward(op="sin", scale=1.0, limit=0.5):
+    namespace = {"SCALE": scale, "LIMIT": limit}
+    exec(compile(IDENTITY_SOURCE.format(op=op), "<forward>", "exec"), namespace)
+    return namespace["forward"]
+
+
+def test_function_identity_is_name_and_code_hash():
+    identity = sweep_lib._function_identity
+    base = identity(_exec_forward())
+    assert base["function"].endswith(".forward") and len(base["code_sha256"]) == 64
+    assert identity(_exec_forward()) == base  # another function object of the same code: same identity
+    assert identity(_exec_forward(op="cos")) != base  # another call (co_names)
+    assert identity(_exec_forward(scale=2.0)) != base  # another default argument
+    assert identity(_exec_forward(limit=0.7)) != base  # another plain module global it reads
+
+    def closure(k, text):
+        def inner(x):
+            return x * k + len(text)
+        return inner
+
+    assert identity(closure(2, "a")) == identity(closure(2, "a"))
+    assert len({identity(closure(k, text))["code_sha256"] for k, text in [(2, "a"), (3, "a"), (2, "b")]}) == 3
+
+    def nested(x):
+        return (lambda y: y + 1)(x)
+
+    def nested_edited(x):
+        return (lambda y: y + 2)(x)
+
+    nested_edited.__qualname__ = nested.__qualname__
+    assert identity(nested)["function"] == identity(nested_edited)["function"]
+    assert identity(nested) != identity(nested_edited)  # a constant of a nested code object
+    described = sweep_lib._describe({"fn": nested})
+    assert described == {"fn": identity(nested)}  # what the manifest records for a function
+
+
+def test_edited_function_reflex_is_refused_on_resume(tmp_path):
+    import jax.numpy as jnp
+
+    from ridax.reflexes import Proposal, from_function
+
+    def forward(params, senses, da_action, u):
+        return Proposal(active=senses["sonar"][8] > 0, action=jnp.int32(2),
+                        reinforcement=jnp.float32(params["reward"]))
+
+    original = forward
+
+    def forward(params, senses, da_action, u):  # noqa: F811 -- edited: same qualified name, another action
+        return Proposal(active=senses["sonar"][8] > 0, action=jnp.int32(1),
+                        reinforcement=jnp.float32(params["reward"]))
+
+    assert original.__qualname__ == forward.__qualname__ and original.__module__ == forward.__module__
+    base = tasks.task1()
+
+    def config(fn):
+        return base.replace(reflexes=base.reflexes + (from_function("forward", rank=1, fn=fn, reward=0.5),))
+
+    out = tmp_path / "fn"
+    kwargs = dict(seeds=4, steps=5, out=out, progress=False)
+    first = ridax.sweep(config(original), **kwargs)
+    stored = json.loads((out / "manifest.json").read_text())["config"]["vehicle"]["reflexes"][1]["fn"]
+    assert stored["function"].endswith("test_edited_function_reflex_is_refused_on_resume.<locals>.forward")
+    before = digest(out)
+    with pytest.raises(StoreError, match=r"different config.*vehicle\.reflexes\.1\.fn\.code_sha256") as error:
+        ridax.sweep(config(forward), **kwargs)
+    assert "nothing was changed" in str(error.value) and digest(out) == before
+    again = ridax.sweep(config(original), **kwargs)  # the same function resumes
+    assert digest(out) == before and again.points == first.points
 
 
 # ---------------------------------------------------------------------------- bad input: exit 2, nothing damaged

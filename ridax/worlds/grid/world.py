@@ -45,7 +45,7 @@ class GridWorld:
 
     arena: the layout; start: (row, col, heading) or None for a free pose drawn per vehicle;
     light: the light cell (None: the map's ``L``, or no light); light_threshold, light_decay:
-    the photo-resistor response; sonar_near, sonar_middle: the quantiser's bounds in steps;
+    the photo-resistor response; near_max, middle_max: the quantiser's bounds in steps;
     near_within: the binary "near" units' distance.
     """
 
@@ -54,8 +54,8 @@ class GridWorld:
     light: tuple | None = None
     light_threshold: float = 2.0
     light_decay: float = 2.0
-    sonar_near: int = 1
-    sonar_middle: int = 5
+    near_max: int = 1
+    middle_max: int = 5
     near_within: int = 3
 
     @property
@@ -81,7 +81,7 @@ class GridWorld:
         tables = self.arena.tables
         out = dict(
             blocked=tables.blocked,
-            sonar_levels=sensors.sonar_levels(tables, self.sonar_near, self.sonar_middle),
+            sonar_levels=sensors.sonar_levels(tables, self.near_max, self.middle_max),
             sonar_near=sensors.near_binary(tables, self.near_within),
             free_poses=free_poses(self.arena),
         )
@@ -89,7 +89,7 @@ class GridWorld:
             intensity = sensors.light_intensity(self.arena.walls, self.light_cell, self.light_threshold, self.light_decay)
             out["light_intensity"] = intensity
             out["light_levels"] = sensors.light_levels(
-                intensity, self.sonar_near, self.sonar_middle, self.light_threshold, self.light_decay)
+                intensity, self.near_max, self.middle_max, self.light_threshold, self.light_decay)
         return out
 
     @property

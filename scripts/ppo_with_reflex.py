@@ -1,0 +1,535 @@
+"""PPO on CartPole-v1 with and without a balancing reflex (RI) in front of it.
+
+    python scripts/ppo_with_reflex.py [--seeds 64] [--timesteps 100000] [--out scripts/results]
+                                      [--threshold 0.15]
+
+A PureJaxRL-shaped PPO (flax.linen actor-critic MLP, optax Adam, GAE, clipped surrogate):
+``make_train(config)`` returns an un-jitted, pure ``train(rng)``; the caller runs every seed
+in one program with ``jax.jit(jax.vmap(train))(rngs)``. The script trains two variants over
+the same seeds, "ppo+RI" (the reflex in front) and "ppo" (no reflex: the same
+:class:`ridax.ReflexWrapper` with an empty reflex tuple, which is exactly the bare env).
+
+The reflex ("balance", made with :func:`ridax.reflexes.from_function`): when the pole angle
+``|theta|`` (``obs[2]``) exceeds ``threshold`` (a traced numeric parameter of the reflex, 0.15
+rad by default; CartPole fails at 0.2095 rad) it pushes the cart toward the side the pole
+leans (action 1 if theta > 0, else 0) and sends reinforcement -1. The -1 is sent on every step
+the reflex is active (it wins the arbitration), whether or not the DA's own action agreed with
+it, i.e. it is a penalty on the state ``|theta| > threshold``.
+
+Choices (the thesis's point is that an override is also the learner's reinforcement):
+
+* ``ReflexWrapper(env, (ri,), reward="add")``: the PPO's reward is the env reward plus the
+  winning RI's reinforcement, so a step the reflex takes over pays 1 - 1 = 0 instead of 1.
+* The PPO stores the action it *sampled* (phi_DA, the DA's tentative action) and that
+  action's log-prob, not the arbitrated action the environment applied (``info["action"]``).
+  The learner is thus told "what you proposed here earned 0", and the PPO ratio stays a ratio
+  of its own policy's probabilities; the cost is that on override steps the next state was
+  produced by the reflex's action, not the stored one.
+* gymnax 1.1's ``step`` gives ``(obs, state, reward, terminated, truncated, info)`` and
+  auto-resets; the value target bootstraps from ``V(info["final_observation"])`` on a
+  time-limit truncation and from 0 on a termination (a fall).
+
+Measured per seed: falls (``terminated`` episodes: the pole past 12 degrees or the cart past
+2.4, both counted; ``cart_out_per_bin`` says how many were the cart) per bin of ``bin_steps``
+env steps (summed over the seed's parallel envs), the reflex's overrides per bin, and, after
+training, the greedy policy (argmax of the logits) on the *bare* env, no reflex, over
+``eval_envs`` episodes of at most ``eval_steps`` steps: the first episode's return (= its
+length, 500 at most) and the falls in ``eval_steps`` steps (auto-reset). The evaluation tells
+whether the learner itself learned, not just the reflex covering for it.
+
+Outputs (``--out``, default ``scripts/results``): ``ppo_with_reflex.json`` (config, machine,
+compile and run seconds per variant, the :func:`ridax.compare.compare_variants` report on falls
+per bin, early/late falls, final evaluation with 95 % CIs and the probability of improvement)
+and ``ppo_with_reflex.png`` (learning curves). Bad arguments: one error line, exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+from typing import NamedTuple
+
+import flax.linen as nn
+import gymnax
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+from flax.linen.initializers import constant, orthogonal
+from flax.training.train_state import TrainState
+
+import ridax
+from ridax import stats
+from ridax.core import Proposal
+from ridax.reflexes import from_function
+
+#: PureJaxRL's CartPole settings (``purejaxrl/ppo.py``) plus this script's own.
+DEFAULTS = {
+    "ENV_NAME": "CartPole-v1",
+    "LR": 2.5e-4,
+    "NUM_ENVS": 4,
+    "NUM_STEPS": 128,
+    "TOTAL_TIMESTEPS": 100_000,  # env steps per seed, summed over its NUM_ENVS envs
+    "UPDATE_EPOCHS": 4,
+    "NUM_MINIBATCHES": 4,
+    "GAMMA": 0.99,
+    "GAE_LAMBDA": 0.95,
+    "CLIP_EPS": 0.2,
+    "ENT_COEF": 0.01,
+    "VF_COEF": 0.5,
+    "MAX_GRAD_NORM": 0.5,
+    "HIDDEN": 64,
+    "ACTIVATION": "tanh",
+    "ANNEAL_LR": True,
+    # the reflex
+    "REFLEX": True,
+    "THRESHOLD": 0.15,  # rad
+    "REINFORCEMENT": -1.0,
+    # measurement
+    "BIN_STEPS": 1024,  # env steps per bin (a multiple of NUM_ENVS)
+    "EVAL_ENVS": 8,
+    "EVAL_STEPS": 500,
+}
+
+
+# ---------------------------------------------------------------------------- the reflex
+def balance_reflex(threshold: float = 0.15, reinforcement: float = -1.0, rank: int = 1):
+    """The balancing RI: past ``|theta| > threshold`` push the cart under the pole, send R."""
+
+    def fn(params, senses, below, u):
+        theta = senses["obs"][2]
+        return Proposal(active=jnp.abs(theta) > params["threshold"],
+                        action=jnp.where(theta > 0, 1, 0).astype(jnp.int32),
+                        reinforcement=jnp.asarray(params["reinforcement"], jnp.float32))
+
+    return from_function("balance", rank=rank, fn=fn, threshold=threshold, reinforcement=reinforcement)
+
+
+# ---------------------------------------------------------------------------- the PPO
+class ActorCritic(nn.Module):
+    action_dim: int
+    hidden: int = 64
+    activation: str = "tanh"
+
+    @nn.compact
+    def __call__(self, x):
+        act = nn.relu if self.activation == "relu" else nn.tanh
+        a = act(nn.Dense(self.hidden, kernel_init=orthogonal(np.sqrt(2)), bias_init=constant(0.0))(x))
+        a = act(nn.Dense(self.hidden, kernel_init=orthogonal(np.sqrt(2)), bias_init=constant(0.0))(a))
+        logits = nn.Dense(self.action_dim, kernel_init=orthogonal(0.01), bias_init=constant(0.0))(a)
+        c = act(nn.Dense(self.hidden, kernel_init=orthogonal(np.sqrt(2)), bias_init=constant(0.0))(x))
+        c = act(nn.Dense(self.hidden, kernel_init=orthogonal(np.sqrt(2)), bias_init=constant(0.0))(c))
+        value = nn.Dense(1, kernel_init=orthogonal(1.0), bias_init=constant(0.0))(c)
+        return logits, jnp.squeeze(value, axis=-1)
+
+
+class Transition(NamedTuple):
+    done: jnp.ndarray  # terminated | truncated: the GAE recursion stops here
+    bootstrap: jnp.ndarray  # V(final obs) on a truncation that is not a fall, else 0
+    action: jnp.ndarray  # the DA's sampled action phi_DA (not the applied one)
+    value: jnp.ndarray
+    reward: jnp.ndarray  # env reward + the winning RI's reinforcement (reward="add")
+    log_prob: jnp.ndarray  # log pi(phi_DA | obs)
+    obs: jnp.ndarray
+
+
+def config_of(config: dict | None = None) -> dict:
+    """DEFAULTS updated with ``config``; ValueError for unknown keys or unusable sizes."""
+    config = dict(config or {})
+    unknown = sorted(set(config) - set(DEFAULTS))
+    if unknown:
+        raise ValueError(f"config: unknown keys {unknown}")
+    c = {**DEFAULTS, **config}
+    for key in ("NUM_ENVS", "NUM_STEPS", "UPDATE_EPOCHS", "NUM_MINIBATCHES", "HIDDEN", "BIN_STEPS",
+                "EVAL_ENVS", "EVAL_STEPS"):
+        if isinstance(c[key], bool) or not isinstance(c[key], (int, np.integer)) or c[key] < 1:
+            raise ValueError(f"config {key}: expected an integer >= 1, got {c[key]!r}")
+    batch = c["NUM_ENVS"] * c["NUM_STEPS"]
+    if batch % c["NUM_MINIBATCHES"]:
+        raise ValueError(f"config: NUM_ENVS * NUM_STEPS = {batch} is not divisible by NUM_MINIBATCHES "
+                         f"= {c['NUM_MINIBATCHES']}")
+    if int(c["TOTAL_TIMESTEPS"]) < batch:
+        raise ValueError(f"timesteps: {int(c['TOTAL_TIMESTEPS'])} is fewer than one PPO update "
+                         f"(NUM_ENVS * NUM_STEPS = {batch} env steps)")
+    if c["BIN_STEPS"] % c["NUM_ENVS"]:
+        raise ValueError(f"config BIN_STEPS: {c['BIN_STEPS']} is not a multiple of NUM_ENVS = {c['NUM_ENVS']}")
+    if n_bins(c) < 1:
+        raise ValueError(f"timesteps: {int(c['TOTAL_TIMESTEPS'])} gives {num_updates(c)} update(s) of {batch} "
+                         f"env steps, less than one bin of {c['BIN_STEPS']} env steps")
+    if not (isinstance(c["THRESHOLD"], (int, float)) and math.isfinite(c["THRESHOLD"]) and c["THRESHOLD"] >= 0):
+        raise ValueError(f"threshold: expected a finite number >= 0 (rad), got {c['THRESHOLD']!r}")
+    return c
+
+
+def num_updates(c: dict) -> int:
+    return int(c["TOTAL_TIMESTEPS"]) // (c["NUM_ENVS"] * c["NUM_STEPS"])
+
+
+def n_bins(c: dict) -> int:
+    """Full bins of BIN_STEPS env steps in the run (a partial last bin is dropped)."""
+    return num_updates(c) * c["NUM_STEPS"] * c["NUM_ENVS"] // c["BIN_STEPS"]
+
+
+def make_env(c: dict):
+    """(wrapped env, bare env, bare env params): the reflex in front iff c["REFLEX"]."""
+    base, base_params = gymnax.make(c["ENV_NAME"])
+    reflexes = (balance_reflex(c["THRESHOLD"], c["REINFORCEMENT"]),) if c["REFLEX"] else ()
+    return ridax.ReflexWrapper(base, reflexes, reward="add"), base, base_params
+
+
+def make_train(config: dict | None = None):
+    """A pure, un-jitted ``train(rng, threshold=None) -> dict`` for one seed.
+
+    ``threshold`` (float32 [], optional) overrides the reflex's threshold as a traced value, so
+    ``jax.vmap(train)(rngs, thresholds)`` sweeps it; with REFLEX False it is ignored. Returns
+    (per seed): ``falls_per_bin``, ``cart_out_per_bin``, ``overrides_per_bin``,
+    ``ri_wins_per_bin``, ``episodes_per_bin`` (int32 [bins]), ``loss`` (float32 [updates, 4]:
+    total, value, actor, entropy, each the mean over epochs and minibatches), ``eval_return``
+    (float32 [], mean first-episode return of the greedy policy on the bare env over EVAL_ENVS
+    starts), ``eval_falls`` (int32 [], falls in EVAL_ENVS x EVAL_STEPS bare-env steps) and
+    ``params`` (the trained network's).
+    """
+    c = config_of(config)
+    env, base, base_params = make_env(c)
+    n_envs, n_steps = c["NUM_ENVS"], c["NUM_STEPS"]
+    updates, bins = num_updates(c), n_bins(c)
+    batch = n_envs * n_steps
+    minibatch = batch // c["NUM_MINIBATCHES"]
+    per_bin = c["BIN_STEPS"] // n_envs  # rollout steps (of NUM_ENVS env steps each) per bin
+    network = ActorCritic(base.action_space(base_params).n, hidden=c["HIDDEN"], activation=c["ACTIVATION"])
+    obs_shape = base.observation_space(base_params).shape
+
+    def schedule(count):
+        frac = 1.0 - (count // (c["NUM_MINIBATCHES"] * c["UPDATE_EPOCHS"])) / updates
+        return c["LR"] * frac
+
+    tx = optax.chain(optax.clip_by_global_norm(c["MAX_GRAD_NORM"]),
+                     optax.adam(schedule if c["ANNEAL_LR"] else c["LR"], eps=1e-5))
+    env_step = jax.vmap(env.step, in_axes=(0, 0, 0, None))
+    env_reset = jax.vmap(env.reset, in_axes=(0, None))
+
+    def to_bins(per_step):  # [updates, steps] counts over envs -> [bins]
+        flat = per_step.reshape(-1)[: bins * per_bin]
+        return flat.reshape(bins, per_bin).sum(axis=1).astype(jnp.int32)
+
+    def evaluate(params, rng):
+        def one(key):
+            k_reset, k_steps = jax.random.split(key)
+            obs, state = base.reset(k_reset, base_params)
+
+            def body(carry, k):
+                obs, state, alive, ret = carry
+                logits, _ = network.apply(params, obs)
+                obs, state, reward, terminated, truncated, _ = base.step(
+                    k, state, jnp.argmax(logits).astype(jnp.int32), base_params)
+                ret = ret + jnp.where(alive, reward, 0.0)
+                alive = alive & ~(terminated | truncated)
+                return (obs, state, alive, ret), terminated
+
+            (_, _, _, ret), falls = jax.lax.scan(
+                body, (obs, state, jnp.bool_(True), jnp.float32(0.0)), jax.random.split(k_steps, c["EVAL_STEPS"]))
+            return ret, falls.sum()
+
+        rets, falls = jax.vmap(one)(jax.random.split(rng, c["EVAL_ENVS"]))
+        return rets.mean(), falls.sum().astype(jnp.int32)
+
+    def train(rng, threshold=None):
+        env_params = env.default_params
+        if threshold is not None and c["REFLEX"]:
+            ri = env_params.reflexes[0]
+            env_params = env_params.replace(reflexes=({**ri, "threshold": jnp.asarray(threshold, jnp.float32)},))
+        rng, k_init, k_reset, k_eval = jax.random.split(rng, 4)
+        state = TrainState.create(apply_fn=network.apply, params=network.init(k_init, jnp.zeros(obs_shape)), tx=tx)
+        obs, env_state = env_reset(jax.random.split(k_reset, n_envs), env_params)
+
+        def update(runner, _):
+            def rollout_step(runner, _):
+                state, env_state, last_obs, rng = runner
+                rng, k_act, k_step = jax.random.split(rng, 3)
+                logits, value = network.apply(state.params, last_obs)
+                action = jax.random.categorical(k_act, logits).astype(jnp.int32)  # phi_DA
+                log_prob = jnp.take_along_axis(jax.nn.log_softmax(logits), action[:, None], axis=1)[:, 0]
+                obs, env_state, reward, terminated, truncated, info = env_step(
+                    jax.random.split(k_step, n_envs), env_state, action, env_params)
+                _, final_value = network.apply(state.params, info["final_observation"])
+                boot = jnp.where(truncated & ~terminated, final_value, 0.0)
+                fell_cart = terminated & (jnp.abs(info["final_observation"][:, 0]) > base_params.x_threshold)
+                t = Transition(done=(terminated | truncated).astype(jnp.float32), bootstrap=boot, action=action,
+                               value=value, reward=reward.astype(jnp.float32), log_prob=log_prob, obs=last_obs)
+                counts = jnp.stack([terminated.sum(), fell_cart.sum(), info["overrode"].sum(),
+                                    (info["winner"] > 0).sum(), (terminated | truncated).sum()]).astype(jnp.int32)
+                return (state, env_state, obs, rng), (t, counts)
+
+            runner, (traj, counts) = jax.lax.scan(rollout_step, runner, None, n_steps)
+            state, env_state, last_obs, rng = runner
+            _, last_value = network.apply(state.params, last_obs)
+
+            def gae_step(carry, t):
+                gae, next_value = carry
+                delta = t.reward + c["GAMMA"] * (next_value * (1.0 - t.done) + t.bootstrap) - t.value
+                gae = delta + c["GAMMA"] * c["GAE_LAMBDA"] * (1.0 - t.done) * gae
+                return (gae, t.value), gae
+
+            _, advantages = jax.lax.scan(gae_step, (jnp.zeros_like(last_value), last_value), traj, reverse=True)
+            targets = advantages + traj.value
+
+            def epoch(carry, _):
+                state, rng = carry
+                rng, k_perm = jax.random.split(rng)
+                perm = jax.random.permutation(k_perm, batch)
+                data = jax.tree.map(lambda x: x.reshape((batch,) + x.shape[2:])[perm], (traj, advantages, targets))
+                data = jax.tree.map(lambda x: x.reshape((c["NUM_MINIBATCHES"], minibatch) + x.shape[1:]), data)
+
+                def minibatch_step(state, mb):
+                    t, adv, tgt = mb
+
+                    def loss_fn(params):
+                        logits, value = network.apply(params, t.obs)
+                        logp_all = jax.nn.log_softmax(logits)
+                        log_prob = jnp.take_along_axis(logp_all, t.action[:, None], axis=1)[:, 0]
+                        v_clipped = t.value + jnp.clip(value - t.value, -c["CLIP_EPS"], c["CLIP_EPS"])
+                        v_loss = 0.5 * jnp.maximum((value - tgt) ** 2, (v_clipped - tgt) ** 2).mean()
+                        ratio = jnp.exp(log_prob - t.log_prob)
+                        a = (adv - adv.mean()) / (adv.std() + 1e-8)
+                        actor = -jnp.minimum(ratio * a, jnp.clip(ratio, 1 - c["CLIP_EPS"], 1 + c["CLIP_EPS"]) * a).mean()
+                        entropy = -(jnp.exp(logp_all) * logp_all).sum(-1).mean()
+                        total = actor + c["VF_COEF"] * v_loss - c["ENT_COEF"] * entropy
+                        return total, jnp.stack([total, v_loss, actor, entropy])
+
+                    grads, losses = jax.grad(loss_fn, has_aux=True)(state.params)
+                    return state.apply_gradients(grads=grads), losses
+
+                state, losses = jax.lax.scan(minibatch_step, state, data)
+                return (state, rng), losses
+
+            (state, rng), losses = jax.lax.scan(epoch, (state, rng), None, c["UPDATE_EPOCHS"])
+            return (state, env_state, last_obs, rng), (counts.T, losses.mean(axis=(0, 1)))
+
+        runner, (counts, losses) = jax.lax.scan(update, (state, env_state, obs, rng), None, updates)
+        # counts: [updates, 5, steps]
+        names = ("falls", "cart_out", "overrides", "ri_wins", "episodes")
+        out = {f"{name}_per_bin": to_bins(counts[:, i, :]) for i, name in enumerate(names)}
+        eval_return, eval_falls = evaluate(runner[0].params, k_eval)
+        return {**out, "loss": losses, "eval_return": eval_return, "eval_falls": eval_falls,
+                "params": runner[0].params}
+
+    return train
+
+
+# ---------------------------------------------------------------------------- the experiment
+def run_variant(label: str, config: dict, rngs, log=print) -> tuple[dict, dict]:
+    """Compile and run ``jax.jit(jax.vmap(make_train(config)))(rngs)``, timing each phase."""
+    fn = jax.jit(jax.vmap(make_train(config)))
+    log(f"[{label}] compiling ({len(rngs)} seeds in one vmap) ...", flush=True)
+    t0 = time.perf_counter()
+    compiled = fn.lower(rngs).compile()
+    compile_s = time.perf_counter() - t0
+    log(f"[{label}] compiled in {compile_s:.1f} s; running ...", flush=True)
+    t0 = time.perf_counter()
+    out = jax.block_until_ready(compiled(rngs))
+    run_s = time.perf_counter() - t0
+    log(f"[{label}] ran in {run_s:.1f} s", flush=True)
+    out = {k: np.asarray(v) for k, v in out.items() if k != "params"}
+    return out, {"compile_s": compile_s, "run_s": run_s}
+
+
+def _ci(x, lower_is_better=True) -> dict:
+    m, lo, hi = stats.mean_ci(np.asarray(x, np.float64))
+    return {"mean": float(m), "ci95": [float(lo), float(hi)]}
+
+
+def early_late(per_bin: np.ndarray) -> dict:
+    """Per-seed mean per bin over the first and the last tenth of the bins (at least one)."""
+    k = max(1, per_bin.shape[1] // 10)
+    return {"bins": k, "early": _ci(per_bin[:, :k].mean(axis=1)), "late": _ci(per_bin[:, -k:].mean(axis=1))}
+
+
+def machine_info() -> dict:
+    devs = jax.devices()
+    return {"backend": jax.default_backend(), "devices": [str(d) for d in devs],
+            "device_kind": devs[0].device_kind, "cpu_count": os.cpu_count(), "platform": platform.platform(),
+            "processor": platform.processor() or platform.machine(), "python": platform.python_version(),
+            "jax": jax.__version__, "gymnax": getattr(gymnax, "__version__", "?"),
+            "xla_flags": os.environ.get("XLA_FLAGS", "")}
+
+
+def plot(path: Path, falls: dict, evals: dict, bin_steps: int, seeds: int, threshold: float) -> None:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    from ridax._io import atomic_write
+
+    fig = Figure(figsize=(11.0, 4.2), dpi=120)
+    FigureCanvasAgg(fig)
+    ax, bx = fig.add_subplot(1, 2, 1), fig.add_subplot(1, 2, 2)
+    for i, (label, a) in enumerate(falls.items()):
+        m, lo, hi = stats.mean_ci(a.astype(np.float64), axis=0)
+        xs = (np.arange(m.size) + 1) * bin_steps
+        ax.plot(xs, m, color=f"C{i}", lw=1.8, label=f"{label} (n={a.shape[0]})")
+        ax.fill_between(xs, lo, hi, color=f"C{i}", alpha=0.25, lw=0)
+    ax.set_xlabel("env steps per seed")
+    ax.set_ylabel(f"falls per {bin_steps} env steps")
+    ax.set_title(f"training falls (RI threshold {threshold} rad), mean and 95% CI")
+    ax.set_ylim(bottom=0)
+    ax.grid(True, alpha=0.3)
+    ax.legend(frameon=False, fontsize="small")
+    labels = list(evals)
+    rng = np.random.default_rng(0)
+    for i, label in enumerate(labels):
+        v = evals[label]
+        bx.scatter(i + rng.uniform(-0.15, 0.15, v.size), v, s=10, color=f"C{i}", alpha=0.6)
+        m, lo, hi = stats.mean_ci(v.astype(np.float64))
+        bx.errorbar([i + 0.3], [m], yerr=[[m - lo], [hi - m]], fmt="o", color="k", capsize=4)
+    bx.set_xticks(range(len(labels)), labels)
+    bx.set_xlim(-0.5, len(labels) - 0.3)
+    bx.set_ylabel("greedy return on the bare env (max 500)")
+    bx.set_title(f"final evaluation without the reflex, {seeds} seeds")
+    bx.grid(True, alpha=0.3, axis="y")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write(path, lambda fh: fig.savefig(fh, format="png"))
+
+
+def experiment(seeds: int, config: dict, seed: int = 0, reps: int = 2000, log=print) -> dict:
+    base = config_of(config)
+    rngs = jax.random.split(jax.random.key(seed), seeds)
+    variants = {"ppo+RI": {**config, "REFLEX": True}, "ppo": {**config, "REFLEX": False}}
+    outs, timing = {}, {}
+    for label, cfg in variants.items():
+        outs[label], timing[label] = run_variant(label, cfg, rngs, log)
+    falls = {label: o["falls_per_bin"].astype(np.int64) for label, o in outs.items()}
+    log("statistics ...", flush=True)
+    report = ridax.compare_variants(falls, bin_steps=base["BIN_STEPS"], reps=reps, seed=seed, baseline="ppo")
+    ev_ret = {label: o["eval_return"].astype(np.float64) for label, o in outs.items()}
+    ev_falls = {label: o["eval_falls"].astype(np.float64) for label, o in outs.items()}
+    evaluation = {
+        "protocol": f"greedy policy on the bare {base['ENV_NAME']} (no reflex), {base['EVAL_ENVS']} starts per seed: "
+                    f"return of the first episode (max {base['EVAL_STEPS']}) and falls in {base['EVAL_STEPS']} "
+                    "steps per start (auto-reset), summed over the starts",
+        "return": {label: _ci(v) for label, v in ev_ret.items()},
+        "falls": {label: _ci(v) for label, v in ev_falls.items()},
+        "return_vs_ppo": stats.compare(ev_ret["ppo+RI"], ev_ret["ppo"], lower_is_better=False, reps=reps, seed=seed),
+        "falls_vs_ppo": stats.compare(ev_falls["ppo+RI"], ev_falls["ppo"], lower_is_better=True, reps=reps, seed=seed),
+        "solved_fraction": {label: float(np.mean(v >= base["EVAL_STEPS"])) for label, v in ev_ret.items()},
+    }
+    for key in ("return_vs_ppo", "falls_vs_ppo"):
+        evaluation[key].pop("x", None), evaluation[key].pop("y", None)
+    training = {label: {
+        "falls_per_bin": early_late(o["falls_per_bin"]),
+        "cart_out_share_of_falls": float(o["cart_out_per_bin"].sum() / max(1, o["falls_per_bin"].sum())),
+        "overrides_per_bin": early_late(o["overrides_per_bin"]),
+        "ri_wins_per_bin": early_late(o["ri_wins_per_bin"]),
+        "total_falls": _ci(o["falls_per_bin"].sum(axis=1)),
+        "final_loss": dict(zip(("total", "value", "actor", "entropy"),
+                               map(float, o["loss"][:, -1].mean(axis=0)))),
+        "all_finite": bool(np.isfinite(o["loss"]).all() and np.isfinite(o["eval_return"]).all()),
+    } for label, o in outs.items()}
+    return {
+        "script": "scripts/ppo_with_reflex.py", "argv": sys.argv,
+        "config": {**base, "REFLEX": "per variant", "SEEDS": seeds, "SEED": seed,
+                   "NUM_UPDATES": num_updates(base), "BINS": n_bins(base)},
+        "machine": machine_info(), "timing_s": timing,
+        "training": training, "evaluation": evaluation, "compare": report,
+        "per_seed": {label: {"falls_per_bin": o["falls_per_bin"].tolist(),
+                             "overrides_per_bin": o["overrides_per_bin"].tolist(),
+                             "eval_return": o["eval_return"].tolist(), "eval_falls": o["eval_falls"].tolist()}
+                     for label, o in outs.items()},
+        "_arrays": {"falls": falls, "eval_return": ev_ret},
+    }
+
+
+def _fmt(d: dict, digits: int = 2) -> str:
+    return f"{d['mean']:.{digits}f} [{d['ci95'][0]:.{digits}f}, {d['ci95'][1]:.{digits}f}]"
+
+
+def summary(res: dict) -> str:
+    from ridax.compare import format_table
+
+    lines = [format_table(res["compare"]), ""]
+    bin_steps = res["config"]["BIN_STEPS"]
+    for label, t in res["training"].items():
+        f, o = t["falls_per_bin"], t["overrides_per_bin"]
+        lines.append(f"{label:7s} falls per {bin_steps} env steps: first {f['bins']} bins {_fmt(f['early'])}, "
+                     f"last {f['bins']} bins {_fmt(f['late'])}; overrides per bin early {_fmt(o['early'], 1)}, "
+                     f"late {_fmt(o['late'], 1)}; cart-out share of falls {t['cart_out_share_of_falls']:.1%}")
+    ev = res["evaluation"]
+    for label in ev["return"]:
+        lines.append(f"{label:7s} final greedy eval WITHOUT reflex: return {_fmt(ev['return'][label], 1)}, "
+                     f"falls {_fmt(ev['falls'][label], 2)}, solved (500) {ev['solved_fraction'][label]:.0%}")
+    for key, what in (("return_vs_ppo", "higher return"), ("falls_vs_ppo", "fewer eval falls")):
+        p = ev[key]["probability_of_improvement"]
+        lines.append(f"P(ppo+RI {what} than ppo) = {p['point']:.3f} [{p['lo']:.3f}, {p['hi']:.3f}], "
+                     f"Mann-Whitney p = {ev[key]['mann_whitney']['p_value']:.3g}")
+    for label, t in res["timing_s"].items():
+        lines.append(f"{label:7s} compile {t['compile_s']:.1f} s, run {t['run_s']:.1f} s")
+    return "\n".join(lines)
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, exit 2
+        sys.stderr.write(f"{self.prog}: error: {message}\n")
+        sys.exit(2)
+
+
+def main(argv=None) -> int:
+    p = _Parser(prog="ppo_with_reflex.py", description=__doc__.splitlines()[0])
+    p.add_argument("--seeds", type=int, default=64, help="seeds per variant, all in one vmap (>= 2)")
+    p.add_argument("--timesteps", type=int, default=DEFAULTS["TOTAL_TIMESTEPS"], help="env steps per seed")
+    p.add_argument("--out", default=str(Path(__file__).resolve().parent / "results"), help="output directory")
+    p.add_argument("--threshold", type=float, default=DEFAULTS["THRESHOLD"], help="the reflex's |theta| (rad)")
+    p.add_argument("--bin-steps", type=int, default=DEFAULTS["BIN_STEPS"], help="env steps per bin")
+    p.add_argument("--seed", type=int, default=0, help="master seed")
+    p.add_argument("--reps", type=int, default=2000, help="bootstrap resamples")
+    args = p.parse_args(argv)
+    if args.seeds < 2:
+        p.error(f"--seeds: need at least 2 seeds to compare, got {args.seeds}")
+    if args.reps < 1 or args.seed < 0:
+        p.error("--reps must be >= 1 and --seed >= 0")
+    config = {"TOTAL_TIMESTEPS": args.timesteps, "THRESHOLD": args.threshold, "BIN_STEPS": args.bin_steps}
+    try:
+        config_of(config)
+    except ValueError as e:
+        p.error(str(e))
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        p.error(f"--out: {out} exists and is not a directory")
+
+    print(f"ppo_with_reflex: {args.seeds} seeds x {args.timesteps} env steps, threshold {args.threshold} rad, "
+          f"{jax.default_backend()} ({len(jax.devices())} device(s))", flush=True)
+    t0 = time.perf_counter()
+    res = experiment(args.seeds, config, seed=args.seed, reps=args.reps)
+    arrays = res.pop("_arrays")
+    res["timing_s"]["total_s"] = time.perf_counter() - t0
+    print(summary(res))
+    out.mkdir(parents=True, exist_ok=True)
+    from ridax._io import atomic_write
+
+    from ridax.compare import _strict  # non-finite floats as null: strict JSON
+
+    text = json.dumps(_strict(json.loads(json.dumps(res, default=_np_default))), indent=1, allow_nan=False) + "\n"
+    atomic_write(out / "ppo_with_reflex.json", lambda f: f.write(text.encode("utf-8")))
+    plot(out / "ppo_with_reflex.png", arrays["falls"], arrays["eval_return"], config["BIN_STEPS"], args.seeds,
+         args.threshold)
+    print(f"wrote {out / 'ppo_with_reflex.json'} and {out / 'ppo_with_reflex.png'} "
+          f"(total {time.perf_counter() - t0:.1f} s)")
+    return 0
+
+
+def _np_default(o):
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, tuple):
+        return list(o)
+    raise TypeError(f"not JSON-able: {type(o).__name__}")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
