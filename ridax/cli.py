@@ -16,16 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
+#: The tasks ``ridax run`` reports (``ridax.tasks.REGISTRY`` entries with variants or a report).
 TASKS = ("task0", "task1", "task2", "task3", "task4")
-#: Comparison variants per task: (label, builder name, ri flag, thesis collisions per 100).
-VARIANTS = {
-    "task0": [("RI-only", "task0", True, 37)],
-    "task1": [("RIDA", "task1", True, 11), ("RI-only", "task0", True, 37), ("DA-only", "task1", False, 64)],
-}
-NO_RI_VARIANTS = {
-    "task0": [("no-RI", "task0", False, None)],
-    "task1": [("DA-only", "task1", False, 64)],
-}
 
 
 class UsageError(ValueError):
@@ -151,29 +143,21 @@ def _variant_configs(args):
     from ridax.worlds.grid import arena as arena_lib
 
     arena = arena_lib.load(args.arena) if args.arena else arena_lib.thesis()
-    table = NO_RI_VARIANTS if args.no_ri else VARIANTS
+    entry = tasks.task(args.task)
     configs = []
-    for label, builder, ri, thesis in table[args.task]:
-        if builder == "task0":
-            config = tasks.task0(arena=arena, sustain=args.sustain)
-            if not ri:
-                config = config.replace(name="task0-no-ri", reflexes=())
-        else:
-            config = tasks.task1(ri=ri, arena=arena, sustain=args.sustain)
-        configs.append((label, config, thesis))
+    for label, name in entry.no_ri_variants if args.no_ri else entry.variants:
+        variant = tasks.task(name)
+        configs.append((label, variant.config(arena=arena, sustain=args.sustain),
+                        variant.thesis_values.get("collisions_per_100")))
     return configs
 
 
 def _summary(result, steps: int) -> dict:
-    from ridax.stats import mean_ci
+    from ridax.stats import mean_summary as stat
 
     collisions = np.asarray(result.collisions)
     third = max(steps // 3, 1)
     per_100 = collisions.sum(1) * 100.0 / steps
-
-    def stat(x):
-        mean, lo, hi = mean_ci(np.asarray(x, np.float64))
-        return {"mean": float(mean), "ci95": [float(lo), float(hi)]}
 
     return {
         "collisions_per_100": stat(per_100),
@@ -184,12 +168,13 @@ def _summary(result, steps: int) -> dict:
 
 
 def _fmt(stat: dict) -> str:
-    lo, hi = stat["ci95"]
-    return f"{stat['mean']:6.2f} [{lo:6.2f}, {hi:6.2f}]"
+    from ridax.stats import format_ci
+
+    return format_ci(stat["mean"], stat["ci95"], 2, width=6)
 
 
 def _write_outputs(out: Path, args, runs, summaries):
-    from ridax import _io, playback
+    from ridax import _io
     from ridax.plots import plot_learning_curves
     import ridax
     import jax
@@ -296,7 +281,7 @@ def cmd_light_task(args) -> int:
         kwargs["leg_steps"] = args.leg_steps
     if args.task == "task4":
         kwargs = {"training_steps": args.steps - args.performance_steps, "performance_steps": args.performance_steps}
-    report_kwargs = {"teacher": teacher} if teacher is not None else {}
+    report_kwargs = {"instructor": teacher} if teacher is not None else {}
     if args.jog is not None:
         kwargs["jog"] = args.jog
     if args.reinforce is not None:
@@ -308,7 +293,7 @@ def cmd_light_task(args) -> int:
         header += f"; DAs from {args.load_da} ({reports.describe_history(loaded_history)})"
     if args.load_teacher:
         header += f"; instructor from {args.load_teacher} ({reports.describe_history(teacher_history)})"
-    lines, summary, results = reports.REPORTS[args.task](seeds, arena, load, progress=_progress(header),
+    lines, summary, results = reports.REPORTS[tasks_lib.task(args.task).report](seeds, arena, load, progress=_progress(header),
                                                          **kwargs, **report_kwargs)
     print("\n".join(lines))
     summary["run"] = {"task": args.task, "seeds": args.seeds, "arena": arena.name, "load_da": args.load_da,
@@ -377,7 +362,7 @@ def cmd_run(args) -> int:
             raise UsageError(f"--performance-steps: the performance phase ({performance} steps) must be shorter "
                              f"than the run (--steps {args.steps}), which starts with the training phase")
         args.performance_steps = performance
-    if args.task in ("task2", "task3", "task4"):
+    if tasks_lib.task(args.task).report is not None:
         return cmd_light_task(args)
     if args.task == "task0" and (args.save_da or args.load_da):
         raise UsageError(f"{'--save-da' if args.save_da else '--load-da'}: task0's vehicle has no learning DA")

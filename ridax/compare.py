@@ -32,7 +32,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ridax import stats
+from ridax import _validate, stats
+from ridax.stats import format_ci
 from ridax._io import atomic_write
 
 __all__ = ["MEASURES", "compare_variants", "format_table", "write_outputs", "variants_from_run",
@@ -66,9 +67,7 @@ def _seed(seed: int, *key) -> int:
 
 
 def _int(name: str, v, lo: int) -> int:
-    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
-        raise ValueError(f"{name}: expected an integer >= {lo}, got {v!r}")
-    return int(v)
+    return _validate.integer(name, v, lo=lo)
 
 
 def _check_variants(variants) -> dict[str, np.ndarray]:
@@ -256,7 +255,7 @@ def _p(p) -> str:
 
 
 def _ci(point, ci, digits: int = 2) -> str:
-    return f"{_f(point, digits)} [{_f(ci[0], digits)}, {_f(ci[1], digits)}]"
+    return format_ci(point, ci, digits)
 
 
 def _seeds(n) -> str:

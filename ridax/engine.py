@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import math
 from typing import Any
 
 import jax
@@ -42,7 +41,6 @@ from ridax.core import Teacher
 from ridax.protocols import Legs
 from ridax.reflexes import PolicyReflex
 from ridax.worlds.grid.world import GridWorld, Pose
-from ridax.learners.base import Forward
 from ridax.learners.rrnn import RRNN
 
 RECORDS = ("full", "bins")
@@ -394,12 +392,12 @@ def _bin_record(records: StepRecord, n_components: int) -> BinRecord:
     )
 
 
-def _pretrained_learner(phases, seed, learner_state, teacher_states=None):
+def _pretrained_learner(phases, seed, learner_state, policy_states=None):
     """Run (config, steps) phases in order, each carrying the DA's state to the next."""
     for phase_config, phase_steps in phases:
         phase = make_run_one(phase_config, phase_steps, "bins")
         phase_params = phase_config.params()
-        learner_state = phase(seed, phase_params, learner_state, teacher_states).final.learner
+        learner_state = phase(seed, phase_params, learner_state, policy_states).final.learner
         end_phase = getattr(phase_config.learner, "end_phase", None)
         if end_phase is not None:  # e.g. the perceptron's off-line training (App. D)
             learner_state = end_phase(phase_params.learner, learner_state)
@@ -414,11 +412,11 @@ def init_learner(config: VehicleConfig, seed, learner_params):
 
 
 def make_run_one(config: VehicleConfig, steps: int, record: str = "full"):
-    """A pure function ``run_one(seed, params, learner=None, teachers=None) -> Result`` for one vehicle.
+    """A pure function ``run_one(seed, params, learner=None, policy_states=None) -> Result`` for one vehicle.
 
     ``learner``: a DA state to start from (a trained DA) instead of a fresh one. With
     ``config.pretrain``, the DA first runs those phases (their own default params).
-    ``teachers``: {name: state} for trained-DA RIs (``from_policy``), used instead of
+    ``policy_states``: {name: state} for trained-DA RIs (``from_policy``), used instead of
     training them, and required for those without ``trained_on``.
     """
     init, step = make_vehicle(config)
@@ -434,25 +432,25 @@ def make_run_one(config: VehicleConfig, steps: int, record: str = "full"):
         state, records = jax.lax.scan(lambda s, _: step(s, params), state, None, length=length, unroll=2)
         return state, (_bin_record(records, n_components), records if keep_steps else None)
 
-    def run_one(seed, params: Params, learner_state=None, teacher_states=None) -> Result:
-        teacher_states = teacher_states or {}
+    def run_one(seed, params: Params, learner_state=None, policy_states=None) -> Result:
+        policy_states = policy_states or {}
         if config.pretrain:
             if learner_state is None:
                 learner_state = init_learner(config, seed, params.learner)
-            learner_state = _pretrained_learner(config.pretrain, seed, learner_state, teacher_states)
-        teachers = {}
+            learner_state = _pretrained_learner(config.pretrain, seed, learner_state, policy_states)
+        reflex_states = {}
         for k, reflex in enumerate(config.ranked_reflexes):
             if not isinstance(reflex, PolicyReflex):
                 continue
-            if reflex.name in teacher_states:  # a trained DA given to run(..., teachers=)
-                teachers[k] = teacher_states[reflex.name]
+            if reflex.name in policy_states:  # a trained DA given to run(..., policy_states=)
+                reflex_states[k] = policy_states[reflex.name]
             elif reflex.trained_on:  # train it here, from its own fresh DA
                 first = reflex.trained_on[0][0]
-                teachers[k] = _pretrained_learner(reflex.trained_on, seed, init_learner(first, seed, first.params().learner),
-                                                  teacher_states)
+                reflex_states[k] = _pretrained_learner(reflex.trained_on, seed, init_learner(first, seed, first.params().learner),
+                                                  policy_states)
             else:
-                raise ValueError(f"teachers: give the trained DA of reflex {reflex.name!r} (it has no trained_on)")
-        state = init(seed, params, learner_state, teachers)
+                raise ValueError(f"policy_states: give the trained DA of reflex {reflex.name!r} (it has no trained_on)")
+        state = init(seed, params, learner_state, reflex_states)
         start_pose = jnp.stack([state.row, state.col, state.heading]).astype(jnp.int8)
         pieces = []
         if n_full:
@@ -485,14 +483,14 @@ def make_run_one(config: VehicleConfig, steps: int, record: str = "full"):
 
 @functools.lru_cache(maxsize=64)
 def make_run(config: VehicleConfig, steps: int | None = None, record: str = "full"):
-    """A pure, un-jitted ``run_fn(seeds: uint32 [S], params, learner=None, teachers=None) -> Result``.
+    """A pure, un-jitted ``run_fn(seeds: uint32 [S], params, learner=None, policy_states=None) -> Result``.
 
     Like PureJaxRL's ``make_train``: the caller jits, e.g. ``ridax.jit(ridax.make_run(config))``,
     and may vmap it over a params pytree with a leading grid axis, or call it inside its own
     ``jit``, ``vmap`` or ``scan``. ``steps`` defaults to the task's own protocol length
     (:attr:`VehicleConfig.protocol_steps`).
 
-    ``learner``: trained DA states [S, ...] to start from; ``teachers``: {trained-DA RI name:
+    ``learner``: trained DA states [S, ...] to start from; ``policy_states``: {trained-DA RI name:
     states [S, ...]}. Seeds are vmapped; params are shared by all seeds. Cached per (config,
     steps, record), so jitting the same returned function twice compiles once.
 
@@ -504,8 +502,8 @@ def make_run(config: VehicleConfig, steps: int | None = None, record: str = "ful
     _validate.choice("record", record, RECORDS)
     run_one = make_run_one(config, steps, record)
 
-    def run_fn(seeds, params: Params, learner=None, teachers=None) -> Result:
-        return jax.vmap(run_one, in_axes=(0, None, 0, 0))(seeds, params, learner, teachers)
+    def run_fn(seeds, params: Params, learner=None, policy_states=None) -> Result:
+        return jax.vmap(run_one, in_axes=(0, None, 0, 0))(seeds, params, learner, policy_states)
 
     return run_fn
 
@@ -619,34 +617,34 @@ def policy_reflexes(config: VehicleConfig) -> dict:
     return found
 
 
-def teacher_template(reflex: PolicyReflex):
+def policy_state_template(reflex: PolicyReflex):
     """The shapes and dtypes of one vehicle's state of a trained-DA RI."""
     n = reflex.n_inputs
     return jax.eval_shape(lambda: reflex.learner.init(reflex.learner.params(), n,
                                                       jnp.zeros(reflex.learner.n_init(n), jnp.float32)))
 
 
-def check_teachers(config: VehicleConfig, teachers, n_seeds: int) -> dict:
+def check_policy_states(config: VehicleConfig, policy_states, n_seeds: int) -> dict:
     """Check {trained-DA RI name: states [n_seeds, ...]} against `config`; ValueError names the problem."""
-    if not isinstance(teachers, dict):
-        raise ValueError(f"teachers: expected a dict of trained-DA RI name -> states, got {type(teachers).__name__}")
+    if not isinstance(policy_states, dict):
+        raise ValueError(f"policy_states: expected a dict of trained-DA RI name -> states, got {type(policy_states).__name__}")
     policies = policy_reflexes(config)
-    for name in teachers:
+    for name in policy_states:
         if name not in policies:
-            raise ValueError(f"teachers: {name!r} is not a trained-DA RI of this vehicle "
+            raise ValueError(f"policy_states: {name!r} is not a trained-DA RI of this vehicle "
                              f"(those are {sorted(policies) or 'none'})")
         shapes = {(r.learner, r.n_inputs) for r in policies[name]}
         if len(shapes) > 1:
-            raise ValueError(f"teachers: the trained-DA RIs named {name!r} are different DAs; give them other names")
+            raise ValueError(f"policy_states: the trained-DA RIs named {name!r} are different DAs; give them other names")
     for name, reflexes in policies.items():
-        if name not in teachers and any(not r.trained_on for r in reflexes):
-            raise ValueError(f"teachers: give the trained DA of reflex {name!r} (it has no trained_on)")
-    return {name: _check_states(f"teachers[{name!r}]", teacher_template(policies[name][0]), states, n_seeds,
-                                policies[name][0].learner.name) for name, states in teachers.items()}
+        if name not in policy_states and any(not r.trained_on for r in reflexes):
+            raise ValueError(f"policy_states: give the trained DA of reflex {name!r} (it has no trained_on)")
+    return {name: _check_states(f"policy_states[{name!r}]", policy_state_template(policies[name][0]), states, n_seeds,
+                                policies[name][0].learner.name) for name, states in policy_states.items()}
 
 
 def run(config: VehicleConfig, seeds=1, steps: int | None = None, params=None, record: str = "full",
-        devices=None, learner=None, teachers=None) -> Result:
+        devices=None, learner=None, policy_states=None) -> Result:
     """Run every seed of `config` for `steps` steps as one compiled program.
 
     Args:
@@ -660,7 +658,7 @@ def run(config: VehicleConfig, seeds=1, steps: int | None = None, params=None, r
         first N local devices) or a list.
       learner: trained DA states with a leading seed axis (e.g. ``result.final.learner`` of
         an earlier run, or a loaded checkpoint) to start from instead of fresh DAs.
-      teachers: {name: trained DA states with a leading seed axis} for the trained-DA RIs
+      policy_states: {name: trained DA states with a leading seed axis} for the trained-DA RIs
         (``ridax.reflexes.from_policy``) of the vehicle or its pretraining phases; required
         for those without ``trained_on``, and used instead of training the others.
     Returns:
@@ -677,9 +675,9 @@ def run(config: VehicleConfig, seeds=1, steps: int | None = None, params=None, r
     params = check_params(config, params)
     if learner is not None:
         learner = check_learner(config, learner, len(seed_array))
-    if teachers is not None or any(not r.trained_on for rs in policy_reflexes(config).values() for r in rs):
-        teachers = check_teachers(config, teachers if teachers is not None else {}, len(seed_array))
+    if policy_states is not None or any(not r.trained_on for rs in policy_reflexes(config).values() for r in rs):
+        policy_states = check_policy_states(config, policy_states if policy_states is not None else {}, len(seed_array))
     run_fn = _compiled(config, int(steps), record)
-    seed_array, learner, teachers = shard_seeds((seed_array, learner, teachers), devices)
-    result = run_fn(seed_array, params, learner, teachers)
+    seed_array, learner, policy_states = shard_seeds((seed_array, learner, policy_states), devices)
+    result = run_fn(seed_array, params, learner, policy_states)
     return jax.tree.map(lambda a: a[:n_seeds], result)

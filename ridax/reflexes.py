@@ -327,7 +327,7 @@ class PolicyReflex:
 
     def init(self):
         raise ValueError(f"reflex {self.name}: its state is a trained DA's, made by the engine "
-                         "(trained_on) or given to ridax.run(..., teachers=)")
+                         "(trained_on) or given to ridax.run(..., policy_states=)")
 
     def propose(self, params, state, senses, below, u):
         action = self.learner.act(state, jnp.concatenate([senses[name] for name in self.inputs]))
@@ -345,7 +345,7 @@ def from_policy(trained_on=(), learner=None, inputs=None, rank: int = 1, punishm
     ((config, steps), ...; `learner` and `inputs` default to the first phase's), or, with no
     `trained_on`, you give `learner` and `inputs` and pass its trained states (a leading seed
     axis, e.g. ``result.final.learner`` or a loaded checkpoint) to
-    ``ridax.run(config, ..., teachers={name: states})``. It acts greedily (no noise, no
+    ``ridax.run(config, ..., policy_states={name: states})``. It acts greedily (no noise, no
     learning) on its own ``inputs``. When the apprentice's action differs it takes control and
     sends ``punishment`` and, through the engine's ``teacher`` signal, the action it took: the
     supervised target of App. D's comparator.
@@ -359,6 +359,6 @@ def from_policy(trained_on=(), learner=None, inputs=None, rank: int = 1, punishm
         inputs = inputs if inputs is not None else first.da_inputs
     elif learner is None or inputs is None:
         raise ValueError(f"reflex {name}: without trained_on, give the learner and inputs of the trained DA "
-                         "you will pass to ridax.run(..., teachers=)")
+                         "you will pass to ridax.run(..., policy_states=)")
     return PolicyReflex(learner=learner, inputs=tuple(inputs), trained_on=trained_on, rank=rank,
                         punishment=punishment, name=name)

@@ -12,19 +12,16 @@ import jax
 import numpy as np
 
 from ridax import checkpoint, engine, tasks
-from ridax.stats import bootstrap_ci, mean_ci
+from ridax.stats import bootstrap_ci, format_ci, mean_summary
 
 LIGHT_TASKS = ("task2", "task3", "task4")
 
 
-def _stat(x) -> dict:
-    mean, lo, hi = mean_ci(np.asarray(x, np.float64))
-    return {"mean": float(mean), "ci95": [float(lo), float(hi)]}
+_stat = mean_summary
 
 
 def _fmt(stat: dict, digits: int = 1) -> str:
-    lo, hi = stat["ci95"]
-    return f"{stat['mean']:7.{digits}f} [{lo:7.{digits}f}, {hi:7.{digits}f}]"
+    return format_ci(stat["mean"], stat["ci95"], digits, width=7)
 
 
 def _static_learner_config(learner) -> dict:
@@ -79,10 +76,10 @@ def describe_history(history) -> str:
     return ", then ".join(f"{h.get('task')} {h.get('steps')} steps" for h in history or []) or "an unknown history"
 
 
-def _run(config, seeds, steps, learner=None, progress=None, label="", teachers=None):
+def _run(config, seeds, steps, learner=None, progress=None, label="", policy_states=None):
     if progress is not None:
         progress(f"running {label or config.name}: {len(seeds)} seeds x {steps} steps")
-    return engine.run(config, seeds=seeds, steps=steps, learner=learner, teachers=teachers)
+    return engine.run(config, seeds=seeds, steps=steps, learner=learner, policy_states=policy_states)
 
 
 def _ratio_of_means(samples) -> float:
@@ -190,15 +187,15 @@ def task3_report(seeds, arena, load=None, steps=100, start=(3, 2, 7), jog="nudge
 
 
 def task4_report(seeds, arena, load=None, training_steps=tasks.TASK4_TRAINING_STEPS,
-                 performance_steps=tasks.TASK4_PERFORMANCE_STEPS, progress=None, teacher=None):
-    """Task 4's report. ``teacher``: trained RRNN states [seeds, ...] (task 1's DA, e.g. loaded)
+                 performance_steps=tasks.TASK4_PERFORMANCE_STEPS, progress=None, instructor=None):
+    """Task 4's report. ``instructor``: trained RRNN states [seeds, ...] (task 1's DA, e.g. loaded)
     to act as the instructor, instead of training one 500 steps on task 1 in the program."""
-    steps_kw = {"teacher_steps": 0} if teacher is not None else {}
+    steps_kw = {"teacher_steps": 0} if instructor is not None else {}
     vehicles = {"training": (tasks.task4_training(arena=arena, **steps_kw), training_steps),
                 "performance": (tasks.task4(arena=arena, training_steps=training_steps, **steps_kw), performance_steps),
                 "untaught": (tasks.task4(arena=arena, training_steps=training_steps, taught=False), performance_steps)}
-    teachers = {"training": {"teacher": teacher}, "performance": {"teacher": teacher}} if teacher is not None else {}
-    results = {name: _run(cfg, seeds, steps, progress=progress, label=name, teachers=teachers.get(name))
+    policy_states = {"training": {"teacher": instructor}, "performance": {"teacher": instructor}} if instructor is not None else {}
+    results = {name: _run(cfg, seeds, steps, progress=progress, label=name, policy_states=policy_states.get(name))
                for name, (cfg, steps) in vehicles.items()}
     training = results["training"]
     caught = np.asarray(training.overrides_per_bin)[:, :, 2].sum(1)

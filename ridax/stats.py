@@ -140,6 +140,26 @@ def _percentile_interval(samples: np.ndarray, confidence: float) -> tuple[float,
 # --------------------------------------------------------------------------
 # point estimates and intervals
 # --------------------------------------------------------------------------
+def mean_summary(x) -> dict:
+    """{"mean": float, "ci95": [lo, hi]}: the mean over seeds of 1-D ``x`` with its Student-t
+    95 % interval (:func:`mean_ci`), as JSON-able numbers."""
+    mean, lo, hi = mean_ci(np.asarray(x, np.float64))
+    return {"mean": float(mean), "ci95": [float(lo), float(hi)]}
+
+
+def format_ci(point, ci, digits: int = 2, width: int = 0) -> str:
+    """``point [lo, hi]`` with ``digits`` decimals, each number right-aligned to ``width``;
+    "-" for a missing number, "inf"/"nan" as such. The one formatter of every table."""
+    def number(x):
+        if x is None:
+            return "-".rjust(width)
+        if isinstance(x, float) and not math.isfinite(x):
+            return str(x).rjust(width)
+        return f"{x:{width}.{digits}f}"
+
+    return f"{number(point)} [{number(ci[0])}, {number(ci[1])}]"
+
+
 def mean_ci(x, confidence: float = 0.95, axis: int | None = 0):
     """Mean and Student-t confidence interval of the mean along ``axis``.
 

@@ -6,6 +6,9 @@ Each function returns an immutable :class:`ridax.engine.VehicleConfig`; change a
 
 from __future__ import annotations
 
+import dataclasses
+from typing import Callable
+
 from ridax import _validate
 from ridax.worlds.grid import arena as arena_lib
 from ridax.engine import VehicleConfig
@@ -15,20 +18,16 @@ from ridax.learners.perceptron import Perceptron
 from ridax.learners.rrnn import RRNN
 from ridax.reflexes import CollisionReflex, LightAvoidingReflex, LightSeekingReflex, from_policy
 
-#: Published results (7.3.3, 7.4.3): collisions in 100 steps, one trial each.
-THESIS_COLLISIONS_PER_100 = {"task0": 37, "task1": 11, "task1-da-only": 64}
-#: Task 1: collisions in the last third of the RIDA trial (7.4.3: "no further collisions").
-THESIS_TASK1_LAST_THIRD = 0
-
 #: The task-0 start, 7.3.3: row 2, column 2, orientation 0.
 THESIS_START = (2, 2, 0)
 
 
-def task0(arena: arena_lib.Arena | None = None, sustain: int = 1) -> VehicleConfig:
-    """Task 0 (7.3): reflexive avoidance. The collision RI alone over a DA that goes forward."""
+def task0(arena: arena_lib.Arena | None = None, sustain: int = 1, ri: bool = True) -> VehicleConfig:
+    """Task 0 (7.3): reflexive avoidance. The collision RI alone over a DA that goes forward.
+    ``ri=False``: the same vehicle with no RI, driving into the first wall."""
     return VehicleConfig(
-        name="task0", arena=arena or arena_lib.thesis(), learner=Forward(),
-        reflexes=(CollisionReflex(sustain=sustain),), start=THESIS_START,
+        name="task0" if ri else "task0-no-ri", arena=arena or arena_lib.thesis(), learner=Forward(),
+        reflexes=(CollisionReflex(sustain=sustain),) if ri else (), start=THESIS_START,
     )
 
 
@@ -40,7 +39,7 @@ def task1(ri: bool = True, arena: arena_lib.Arena | None = None, learner: RRNN |
     gives it -1 (``collision_reinforcement``) but nothing overrides its move.
     """
     return VehicleConfig(
-        name="task1" if ri else "task1-da-only", arena=arena or arena_lib.thesis(),
+        name="task1" if ri else "task1-no-ri", arena=arena or arena_lib.thesis(),
         learner=learner or RRNN(), reflexes=(CollisionReflex(sustain=sustain),) if ri else (),
         start=THESIS_START,
     )
@@ -116,7 +115,7 @@ def task4_training(arena: arena_lib.Arena | None = None, teacher_steps: int = TA
     """Task 4's training phase (7.7.2): a perceptron DA on the 5 binary "near" sonar inputs,
     taught by an RRNN trained ``teacher_steps`` steps on task 1 and acting as an RI (rank 1,
     named "teacher"), backed by the collision RI (rank 2). ``teacher_steps=0``: the RRNN's
-    trained states are given to ``ridax.run(..., teachers={"teacher": states})`` instead.
+    trained states are given to ``ridax.run(..., policy_states={"teacher": states})`` instead.
     ``taught=False``: the perceptron alone, for comparison. ``mode="offline"``: the perceptron
     collects its training set and learns from it after the phase (App. D); ``"online"`` learns
     as it goes (fig. 7-16).
@@ -146,22 +145,61 @@ def task4(arena: arena_lib.Arena | None = None, training_steps: int = TASK4_TRAI
     )
 
 
-#: Named vehicles for the command line and sweeps: name -> builder of a default config.
-REGISTRY = {
-    "task0": task0,
-    "task1": task1,
-    "task1-no-ri": lambda: task1(ri=False),
-    "task2": task2,
-    "task2-no-ri": lambda: task2(ri=False),
-    "task3": task3,
-    "task3-no-ri": lambda: task3(ri=False),
-    "task4": task4,
-    "task4-training": task4_training,
-}
+@dataclasses.dataclass(frozen=True)
+class Task:
+    """A named vehicle: how to build it, what the thesis published for it, and what the command
+    line runs and reports beside it.
+
+    name: the registry key. build: the builder (``task1``, ...); options: its fixed keyword
+    arguments, e.g. (("ri", False),). thesis: the thesis's published values for this vehicle, as
+    ((measure, value), ...). variants / no_ri_variants: (label, registry name) pairs that
+    ``ridax run`` runs and prints (without / with ``--no-ri``). report: the name of its report in
+    ``ridax.reports.REPORTS`` (tasks 2-4), None for the collision table of tasks 0-1.
+    """
+
+    name: str
+    build: Callable[..., VehicleConfig]
+    options: tuple = ()
+    thesis: tuple = ()
+    variants: tuple = ()
+    no_ri_variants: tuple = ()
+    report: str | None = None
+
+    def config(self, **overrides) -> VehicleConfig:
+        """The vehicle, with builder keyword arguments (``arena=``, ``sustain=``, ...) overridden."""
+        return self.build(**{**dict(self.options), **overrides})
+
+    @property
+    def thesis_values(self) -> dict:
+        return dict(self.thesis)
+
+
+#: Every named vehicle (the command line, sweeps and compare read this, and only this).
+#: Thesis values: collisions in 100 steps, one trial each (7.3.3, 7.4.3).
+REGISTRY = {task.name: task for task in (
+    Task("task0", task0, thesis=(("collisions_per_100", 37),), variants=(("RI-only", "task0"),),
+         no_ri_variants=(("no-RI", "task0-no-ri"),)),
+    Task("task0-no-ri", task0, options=(("ri", False),)),
+    Task("task1", task1, thesis=(("collisions_per_100", 11), ("collisions_last_third", 0)),
+         variants=(("RIDA", "task1"), ("RI-only", "task0"), ("DA-only", "task1-no-ri")),
+         no_ri_variants=(("DA-only", "task1-no-ri"),)),
+    Task("task1-no-ri", task1, options=(("ri", False),), thesis=(("collisions_per_100", 64),)),
+    Task("task2", task2, report="task2"),
+    Task("task2-no-ri", task2, options=(("ri", False),)),
+    Task("task3", task3, report="task3"),
+    Task("task3-no-ri", task3, options=(("ri", False),)),
+    Task("task4", task4, report="task4"),
+    Task("task4-training", task4_training),
+)}
 
 
 def get(name: str) -> VehicleConfig:
     """The default config of a named task (see ``REGISTRY``); ValueError for an unknown name."""
+    return task(name).config()
+
+
+def task(name: str) -> Task:
+    """The registry entry of a named task; ValueError for an unknown name."""
     if name not in REGISTRY:
         raise ValueError(f"task: unknown task {name!r}; known: {', '.join(sorted(REGISTRY))}")
-    return REGISTRY[name]()
+    return REGISTRY[name]

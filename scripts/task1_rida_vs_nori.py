@@ -7,8 +7,7 @@ Each vehicle runs as a resumable sweep (``ridax.sweep``) into ``OUT/sweeps/<task
 any moment and run the same command again to continue. Then ``ridax.compare`` writes
 ``OUT/report.md``, ``results.csv``, ``results.json`` and ``learning_curves.png`` (total
 collisions, area under the collision curve, steps to the first collision-free window; CIs,
-bootstrap, probability of improvement, Mann-Whitney, Welch, power). Where ``ridax.compare`` is
-not installed the script prints the mean curves only.
+bootstrap, probability of improvement, Mann-Whitney, Welch, power).
 """
 
 import argparse
@@ -17,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 import ridax
+from ridax import compare
 
 VARIANTS = {"RIDA": "task1", "no-RI": "task1-no-ri"}
 
@@ -42,15 +42,9 @@ def main():
         per_100 = bins.sum(1) * 100.0 / args.steps
         print(f"{label:<6} collisions/100 steps: mean {per_100.mean():.2f} (sd {per_100.std(ddof=1):.2f}); "
               f"per 10 steps, first bins {np.round(bins.mean(0)[:5], 2).tolist()}")
-    try:
-        from ridax import compare
-    except ImportError:
-        print("ridax.compare is not available: means only")
-        return
     report = compare.compare_variants(variants, out_dir=out, bin_steps=ridax.tasks.task1().bin_steps,
                                       reps=args.reps)
-    if hasattr(compare, "format_table"):
-        print(compare.format_table(report))
+    print(compare.format_table(report))
     print(f"wrote {out}/report.md, results.csv, results.json, learning_curves.png")
 
 

@@ -159,6 +159,10 @@ SHARDING_SCRIPT = textwrap.dedent("""
     seeds = np.array([5, 1, 9, 2, 7], dtype=np.uint32)
     two = ridax.run(config, seeds=seeds, steps=25)
     one = ridax.run(config, seeds=seeds, steps=25, devices=jax.local_devices()[:1])
+    counted = ridax.run(config, seeds=seeds, steps=25, devices=1)  # a count, as ridax.sweep takes
+    for a, b in zip(jax.tree.leaves(counted), jax.tree.leaves(one)):
+        assert np.asarray(a).tobytes() == np.asarray(b).tobytes()
+    ridax.run(config, seeds=seeds, steps=25, devices=2)
     assert two.collisions.shape == (5, 25), two.collisions.shape
     for (path, a), b in zip(jax.tree_util.tree_flatten_with_path(two)[0], jax.tree.leaves(one)):
         a, b = np.asarray(a), np.asarray(b)
@@ -216,7 +220,7 @@ def test_nan_in_reflex_params_and_wrong_structure_raise(task1_config, no_compili
 
 
 def test_config_errors_name_the_field(task1_config):
-    with pytest.raises(ValueError, match="^reflexes.rank: .*share rank 2"):
+    with pytest.raises(ValueError, match="^reflexes: .*share rank 2"):
         task1_config.replace(reflexes=(CollisionReflex(), CollisionReflex(name="other")))
     with pytest.raises(ValueError, match="^start: .*inside a wall"):
         task1_config.replace(start=(3, 5, 0))
@@ -272,3 +276,19 @@ def test_recorded_poses_never_enter_a_wall_in_random_arenas(flat_walls):
                                  reflexes=(CollisionReflex(),), start=None)
     r = ridax.run(config, seeds=N_SEEDS, steps=STEPS)
     assert_physical_trajectory(arena, r.poses, r.winner)
+
+
+@pytest.mark.parametrize("devices, match", [(0, "devices"), (99, "devices"), ([], "empty"), ("cpu", "devices")])
+def test_bad_devices_are_refused_before_compiling(task1_config, no_compiling, devices, match):
+    with pytest.raises(ValueError, match=match):
+        ridax.run(task1_config, seeds=2, steps=5, devices=devices)
+
+
+def test_a_start_beside_a_legs_protocol_is_refused_not_dropped():
+    config = ridax.tasks.task2()
+    assert config.start == ridax.tasks.TABLE_7_1_STARTS[0]
+    with pytest.raises(ValueError, match="start"):
+        config.replace(start=(2, 2, 0))
+    with pytest.raises(ValueError, match="start"):
+        ridax.tasks.task1().replace(start=(2, 2, 0), protocol=config.protocol)
+    assert ridax.tasks.task1().replace(start=(3, 3, 1)).start == (3, 3, 1)

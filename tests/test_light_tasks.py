@@ -78,7 +78,7 @@ def test_a_given_trained_da_teaches_as_well():
     """Item 6: any trained DA can be the instructor, here task 1's DAs from an earlier run."""
     teacher = ridax.run(tasks.task1(), seeds=SEEDS, steps=tasks.TASK4_TEACHER_STEPS, record="bins").final.learner
     taught = ridax.run(tasks.task4(teacher_steps=0), seeds=SEEDS, steps=tasks.TASK4_PERFORMANCE_STEPS,
-                       record="bins", teachers={"teacher": teacher})
+                       record="bins", policy_states={"teacher": teacher})
     untaught = ridax.run(tasks.task4(taught=False), seeds=SEEDS, steps=tasks.TASK4_PERFORMANCE_STEPS, record="bins")
     a, b = np.asarray(taught.total_collisions), np.asarray(untaught.total_collisions)
     assert stats.mannwhitneyu(a, b, alternative="less").pvalue < 0.01
@@ -86,14 +86,14 @@ def test_a_given_trained_da_teaches_as_well():
 
 def test_a_teacher_without_training_must_be_given_with_the_right_shape(no_compiling):
     config = tasks.task4_training(teacher_steps=0)
-    with pytest.raises(ValueError, match="teachers"):
+    with pytest.raises(ValueError, match="policy_states"):
         ridax.run(config, seeds=2, steps=10)
     with pytest.raises(ValueError, match="'nobody' is not a trained-DA RI"):
-        ridax.run(config, seeds=2, steps=10, teachers={"nobody": {}})
+        ridax.run(config, seeds=2, steps=10, policy_states={"nobody": {}})
     small = engine.learner_template(tasks.task1(learner=ridax.learners.RRNN(features=8)))
     wrong = jax.tree.map(lambda t: np.zeros((2,) + t.shape, t.dtype), small)
-    with pytest.raises(ValueError, match=r"teachers\['teacher'\]"):
-        ridax.run(config, seeds=2, steps=10, teachers={"teacher": wrong})
+    with pytest.raises(ValueError, match=r"policy_states\['teacher'\]"):
+        ridax.run(config, seeds=2, steps=10, policy_states={"teacher": wrong})
 
 
 def test_teachers_of_the_same_default_name_in_two_phases_still_train_themselves():

@@ -36,7 +36,7 @@ def test_the_hash_matches_ridax_rng_bit_for_bit():
 
 
 @pytest.mark.parametrize("config", [ridax.tasks.task1(), ridax.tasks.task1(ri=False), ridax.tasks.task1(sustain=3)],
-                         ids=["task1", "task1-da-only", "task1-sustain3"])
+                         ids=["task1", "task1-no-ri", "task1-sustain3"])
 def test_collision_counts_agree_with_the_engine(config):
     engine = ridax.run(config, seeds=SEEDS, steps=STEPS)
     reference = numpy_vehicle.run_numpy(config, np.arange(SEEDS), STEPS)

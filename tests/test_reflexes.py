@@ -224,3 +224,20 @@ def test_a_teacher_cannot_be_a_critic():
     teacher = ridax.reflexes.from_policy(learner=ridax.learners.RRNN(), inputs=("sonar",))
     with pytest.raises(ValueError, match="shaping"):
         ridax.tasks.task1().replace(shaping=(teacher,))
+
+
+def test_a_shaping_reflex_and_an_ri_of_the_same_rank_draw_different_noise():
+    """Each component's uniforms come from its own stream: a shaping reflex of rank 1 and an
+    RI of rank 1 do not share one."""
+    import jax.numpy as jnp
+
+    def noise_as_reinforcement(params, senses, below, u):
+        return Proposal(active=jnp.bool_(True), action=below, reinforcement=u[0])
+
+    ri = from_function("ri-noise", rank=1, fn=noise_as_reinforcement, n_noise=1)
+    shaper = from_function("shaping-noise", rank=1, fn=noise_as_reinforcement, n_noise=1)
+    with_ri = ridax.run(ridax.tasks.task0().replace(reflexes=(ri,)), seeds=4, steps=20)
+    with_shaping = ridax.run(ridax.tasks.task0().replace(reflexes=(), shaping=(shaper,)), seeds=4, steps=20)
+    r_ri, r_shaping = np.asarray(with_ri.reinforcement), np.asarray(with_shaping.reinforcement)
+    agree = (r_ri == r_shaping) & ~np.asarray(with_shaping.collisions)
+    assert not agree.any()

@@ -26,7 +26,9 @@ def make_chunk(i):
             "returns": rng.standard_normal((ROWS, 64)).astype(np.float32),
             "solved": rng.random(ROWS) < 0.5}
 """
-exec(CHUNK_CODE)  # defines ROWS, make_chunk
+_chunk_namespace: dict = {}
+exec(CHUNK_CODE, _chunk_namespace)
+ROWS, make_chunk = _chunk_namespace["ROWS"], _chunk_namespace["make_chunk"]
 
 CONFIG = {"env": {"name": "arena", "size": 9}, "lr": 0.01, "seeds_per_chunk": ROWS}
 VERSIONS = {"ridax": "0.1.0", "numpy": np.__version__}
