@@ -11,7 +11,6 @@ from hypothesis import given, settings, strategies as st
 from hypothesis.extra import numpy as hnp
 from scipy.stats import kstest
 
-import ridax
 from ridax import rng, sensors
 from ridax.learners import RRNN, RRNNState
 
