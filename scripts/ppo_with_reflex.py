@@ -505,7 +505,7 @@ def main(argv=None) -> int:
     t0 = time.perf_counter()
     res = experiment(args.seeds, config, seed=args.seed, reps=args.reps)
     arrays = res.pop("_arrays")
-    res["timing_s"]["total_s"] = time.perf_counter() - t0
+    res["total_s"] = time.perf_counter() - t0  # both variants and the statistics
     print(summary(res))
     out.mkdir(parents=True, exist_ok=True)
     from ridax._io import atomic_write

@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import importlib.util
-import subprocess
 import sys
 from pathlib import Path
 
@@ -26,14 +25,23 @@ def ppo():
     return module
 
 
+RNGS = jax.random.split(jax.random.key(0), SEEDS)
+FAST_COMPILE = {"xla_backend_optimization_level": 0}
+LOW = np.full(SEEDS, TINY["THRESHOLD"], np.float32)
+
+
 @pytest.fixture(scope="module")
-def runs(ppo):
-    rngs = jax.random.split(jax.random.key(0), SEEDS)
-    out = {}
-    for reflex in (True, False):
-        fn = jax.jit(jax.vmap(ppo.make_train({**TINY, "REFLEX": reflex})))
-        out[reflex] = (jax.block_until_ready(fn(rngs)), jax.block_until_ready(fn(rngs)))
-    return out
+def compiled(ppo):
+    """jit(vmap(train)) per variant, called with (rngs, thresholds): one compile each. XLA's
+    backend optimisation is off here (compiles in about 3 s instead of 10; same program)."""
+    return {reflex: jax.jit(jax.vmap(ppo.make_train({**TINY, "REFLEX": reflex})), compiler_options=FAST_COMPILE)
+            for reflex in (True, False)}
+
+
+@pytest.fixture(scope="module")
+def runs(compiled):
+    return {reflex: (jax.block_until_ready(fn(RNGS, LOW)), jax.block_until_ready(fn(RNGS, LOW)))
+            for reflex, fn in compiled.items()}
 
 
 def test_shapes_and_finiteness(ppo, runs):
@@ -64,11 +72,11 @@ def test_the_reflex_overrides_only_when_present(runs):
     assert np.asarray(without["overrides_per_bin"]).sum() == 0 and np.asarray(without["ri_wins_per_bin"]).sum() == 0
 
 
-def test_threshold_is_traced(ppo):
-    train = ppo.make_train({**TINY, "REFLEX": True})
-    rngs = jax.random.split(jax.random.key(1), SEEDS)
-    out = jax.jit(jax.vmap(train))(rngs, np.full(SEEDS, 10.0, np.float32))  # never fires
+def test_threshold_is_traced(compiled, runs):
+    out = compiled[True](RNGS, np.full(SEEDS, 10.0, np.float32))  # never fires; no recompile
     assert np.asarray(out["ri_wins_per_bin"]).sum() == 0
+    for a, b in zip(jax.tree.leaves(out), jax.tree.leaves(runs[False][0])):  # = no reflex at all
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
 
 
 @pytest.mark.parametrize("args, message", [
@@ -76,9 +84,12 @@ def test_threshold_is_traced(ppo):
     (["--timesteps", "100"], "fewer than one PPO update"),
     (["--timesteps", "600"], "less than one bin"),
     (["--threshold", "nan"], "threshold"),
+    (["--seeds", "many"], "invalid int value"),
 ])
-def test_bad_arguments_one_line_exit_2(args, message):
-    proc = subprocess.run([sys.executable, str(SCRIPT), *args], capture_output=True, text=True, timeout=60)
-    assert proc.returncode == 2
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and message in lines[0], proc.stderr
+def test_bad_arguments_one_line_exit_2(ppo, capsys, args, message):
+    with pytest.raises(SystemExit) as exit_:
+        ppo.main(args)  # refused before anything is compiled
+    assert exit_.value.code == 2
+    captured = capsys.readouterr()
+    lines = captured.err.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0] and not captured.out, captured
