@@ -392,16 +392,35 @@ def _bin_record(records: StepRecord, n_components: int) -> BinRecord:
     )
 
 
-def _pretrained_learner(phases, seed, learner_state, policy_states=None):
-    """Run (config, steps) phases in order, each carrying the DA's state to the next."""
+def train_phases(phases, seed, learner_state, policy_states=None):
+    """Compose runs: train a DA through ``(config, steps)`` phases in order, each starting from
+    the state the last one left and ending with the learner's ``end_phase`` (e.g. the
+    perceptron's off-line pass, App. D). Pure; one seed."""
     for phase_config, phase_steps in phases:
         phase = make_run_one(phase_config, phase_steps, "bins")
         phase_params = phase_config.params()
         learner_state = phase(seed, phase_params, learner_state, policy_states).final.learner
-        end_phase = getattr(phase_config.learner, "end_phase", None)
-        if end_phase is not None:  # e.g. the perceptron's off-line training (App. D)
-            learner_state = end_phase(phase_params.learner, learner_state)
+        learner_state = phase_config.learner.end_phase(phase_params.learner, learner_state)
     return learner_state
+
+
+def instructor_states(config: VehicleConfig, seed, policy_states=None) -> dict:
+    """{rank index: state} of `config`'s trained-DA RIs (``from_policy``): the states given in
+    ``policy_states`` by RI name, else trained here on the RI's ``trained_on`` phases."""
+    policy_states = policy_states or {}
+    states = {}
+    for k, reflex in enumerate(config.ranked_reflexes):
+        if not isinstance(reflex, PolicyReflex):
+            continue
+        if reflex.name in policy_states:
+            states[k] = policy_states[reflex.name]
+        elif reflex.trained_on:  # train it here, from its own fresh DA
+            first = reflex.trained_on[0][0]
+            states[k] = train_phases(reflex.trained_on, seed, init_learner(first, seed, first.params().learner),
+                                     policy_states)
+        else:
+            raise ValueError(f"policy_states: give the trained DA of reflex {reflex.name!r} (it has no trained_on)")
+    return states
 
 
 def init_learner(config: VehicleConfig, seed, learner_params):
@@ -433,24 +452,12 @@ def make_run_one(config: VehicleConfig, steps: int, record: str = "full"):
         return state, (_bin_record(records, n_components), records if keep_steps else None)
 
     def run_one(seed, params: Params, learner_state=None, policy_states=None) -> Result:
-        policy_states = policy_states or {}
+        # The composition: pretraining phases, then the instructors' own training, then this run.
         if config.pretrain:
             if learner_state is None:
                 learner_state = init_learner(config, seed, params.learner)
-            learner_state = _pretrained_learner(config.pretrain, seed, learner_state, policy_states)
-        reflex_states = {}
-        for k, reflex in enumerate(config.ranked_reflexes):
-            if not isinstance(reflex, PolicyReflex):
-                continue
-            if reflex.name in policy_states:  # a trained DA given to run(..., policy_states=)
-                reflex_states[k] = policy_states[reflex.name]
-            elif reflex.trained_on:  # train it here, from its own fresh DA
-                first = reflex.trained_on[0][0]
-                reflex_states[k] = _pretrained_learner(reflex.trained_on, seed, init_learner(first, seed, first.params().learner),
-                                                  policy_states)
-            else:
-                raise ValueError(f"policy_states: give the trained DA of reflex {reflex.name!r} (it has no trained_on)")
-        state = init(seed, params, learner_state, reflex_states)
+            learner_state = train_phases(config.pretrain, seed, learner_state, policy_states)
+        state = init(seed, params, learner_state, instructor_states(config, seed, policy_states))
         start_pose = jnp.stack([state.row, state.col, state.heading]).astype(jnp.int8)
         pieces = []
         if n_full:
