@@ -153,9 +153,14 @@ def _variant_configs(args):
 
 
 def _summary(result, steps: int) -> dict:
+    """The task-0/1 table's numbers over the seeds whose DA stayed finite (their count beside)."""
     from ridax.stats import mean_summary as stat
 
-    collisions = np.asarray(result.collisions)
+    finite = np.asarray(result.finite)
+    if finite.sum() < 2:
+        raise UsageError(f"{int((~finite).sum())} of {finite.size} seeds' DAs went non-finite (NaN or inf); "
+                         "nothing to report")
+    collisions = np.asarray(result.collisions)[finite]
     third = max(steps // 3, 1)
     per_100 = collisions.sum(1) * 100.0 / steps
 
@@ -163,7 +168,8 @@ def _summary(result, steps: int) -> dict:
         "collisions_per_100": stat(per_100),
         "first_third": stat(collisions[:, :third].sum(1)),
         "last_third": stat(collisions[:, steps - third:].sum(1)),
-        "collisions_per_10_mean": np.asarray(result.collisions_per_bin).mean(0).round(3).tolist(),
+        "collisions_per_10_mean": np.asarray(result.collisions_per_bin)[finite].mean(0).round(3).tolist(),
+        "nonfinite_seeds": int((~finite).sum()),
     }
 
 
@@ -391,6 +397,8 @@ def cmd_run(args) -> int:
         runs.append((label, config, result))
         print(f"{label:<9} {_fmt(summary['collisions_per_100']):<28} {_fmt(summary['first_third']):<26} "
               f"{_fmt(summary['last_third']):<26} {thesis if thesis is not None else '-'}")
+        if summary["nonfinite_seeds"]:
+            print(f"{'':<9} ({summary['nonfinite_seeds']} of {args.seeds} seeds' DAs went non-finite and are left out)")
     if args.save_da:
         from ridax import reports
 
@@ -519,13 +527,18 @@ def cmd_sweep(args) -> int:
     from ridax.stats import mean_ci
 
     totals = result.totals()
+    finite = result.load(["nonfinite_at"])["nonfinite_at"] < 0 if "nonfinite_at" in result.fields else (
+        np.ones(totals.shape, bool))
     print(f"ridax sweep {args.task}: {seeds} seeds x {steps} steps x {len(result.points)} grid point(s) "
           f"in {result.directory}")
-    print(f"{'grid point':<48} collisions/100 steps [95% CI]")
-    for point, total in zip(result.points, totals):
-        mean, lo, hi = mean_ci(total.astype(np.float64) * 100.0 / steps)
+    print(f"{'grid point':<48} collisions/100 steps [95% CI]   non-finite DAs (left out)")
+    for point, total, ok in zip(result.points, totals, finite):
         label = ", ".join(f"{k}={v}" for k, v in point.items()) or "(defaults)"
-        print(f"{label:<48} {mean:7.2f} [{lo:7.2f}, {hi:7.2f}]")
+        if ok.sum() == 0:
+            print(f"{label:<48} {'-':>24}   {int((~ok).sum())} of {ok.size}: all")
+            continue
+        mean, lo, hi = mean_ci(total[ok].astype(np.float64) * 100.0 / steps)
+        print(f"{label:<48} {mean:7.2f} [{lo:7.2f}, {hi:7.2f}]   {int((~ok).sum())} of {ok.size}")
     return 0
 
 

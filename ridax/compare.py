@@ -143,7 +143,8 @@ def _summary(a: np.ndarray, reps: int, seed: int, label: str, m: int) -> dict:
 
 # ---------------------------------------------------------------------------- the comparison
 def compare_variants(variants: dict, out_dir=None, bin_steps: int = 10, window_bins: int = 3,
-                     reps: int = 1000, seed: int = 0, baseline: str | None = None) -> dict:
+                     reps: int = 1000, seed: int = 0, baseline: str | None = None, nonfinite: dict | None = None
+                     ) -> dict:
     """Compare the learning speed of two or more variants.
 
     Args:
@@ -156,6 +157,8 @@ def compare_variants(variants: dict, out_dir=None, bin_steps: int = 10, window_b
       reps: bootstrap resamples for every bootstrap interval.
       seed: integer seed; every bootstrap's seed derives from it, the measure and the labels.
       baseline: the label every other variant is compared with (default: the first).
+      nonfinite: label -> seeds already left out because their DA went non-finite (recorded
+        in the report and the table); default the ``nonfinite`` attribute of :class:`Variants`.
 
     Returns:
       a JSON-able dict (95 % intervals throughout, lower is better for every measure)::
@@ -180,6 +183,7 @@ def compare_variants(variants: dict, out_dir=None, bin_steps: int = 10, window_b
       is None where no number of seeds suffices (observed effect 0). Floats may be inf
       (e.g. Cohen's d of two different constant samples); ``results.json`` writes them as null.
     """
+    nonfinite = dict(nonfinite if nonfinite is not None else getattr(variants, "nonfinite", {}))
     data = _check_variants(variants)
     bin_steps = _int("bin_steps", bin_steps, 1)
     window_bins = _int("window_bins", window_bins, 1)
@@ -210,6 +214,7 @@ def compare_variants(variants: dict, out_dir=None, bin_steps: int = 10, window_b
             "seeds": int(a.shape[0]), "bins": int(a.shape[1]),
             "curve": {"mean": mean.tolist(), "lo": lo.tolist(), "hi": hi.tolist()},
             "reached_criterion": float(np.mean(measures[label]["steps_to_criterion"] < bins * bin_steps)),
+            "nonfinite_seeds": int(nonfinite.get(label, 0)),
         }
     descriptions = {
         "total": "collisions over the whole run",
@@ -302,6 +307,10 @@ def format_table(report: dict) -> str:
             lines.append("  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip())
     reached = ", ".join(f"{k} {v['reached_criterion']:.0%}" for k, v in report["variants"].items())
     lines += ["", f"seeds reaching the criterion ({st['criterion_steps']} steps without a collision): {reached}"]
+    dropped = {k: v.get("nonfinite_seeds", 0) for k, v in report["variants"].items()}
+    if any(dropped.values()):
+        lines.append("left out, their DA went non-finite (NaN or inf): "
+                     + ", ".join(f"{k} {n} seeds" for k, n in dropped.items()))
     return "\n".join(lines)
 
 
@@ -381,6 +390,20 @@ def write_outputs(report: dict, variants: dict, out_dir) -> list[Path]:
 
 
 # ---------------------------------------------------------------------------- sources of variants
+class Variants(dict):
+    """label -> collisions per bin ``[seeds, bins]`` of the seeds whose DA stayed finite, with
+    ``nonfinite``: label -> the seeds left out (their DA went NaN or inf and the vehicle stopped)."""
+
+    def __init__(self):
+        super().__init__()
+        self.nonfinite: dict[str, int] = {}
+
+    def add(self, label: str, counts: np.ndarray, finite: np.ndarray) -> None:
+        finite = np.asarray(finite, bool)
+        self[label] = counts[finite]
+        self.nonfinite[label] = int((~finite).sum())
+
+
 def variants_from_run(names: list[str], seeds, steps: int) -> dict[str, np.ndarray]:
     """Run each named task (:data:`ridax.tasks.REGISTRY`) over ``seeds`` for ``steps`` steps
     (``record="bins"``) and return label (the task name) -> collisions per bin ``[S, B]``.
@@ -405,8 +428,11 @@ def variants_from_run(names: list[str], seeds, steps: int) -> dict[str, np.ndarr
     widths = {c.bin_steps for c in configs.values()}
     if len(widths) > 1:
         raise ValueError(f"tasks: variants bin collisions differently (bin_steps {sorted(widths)})")
-    return {name: np.asarray(ridax.run(config, seed_array, steps, record="bins").collisions_per_bin)
-            for name, config in configs.items()}
+    out = Variants()
+    for name, config in configs.items():
+        result = ridax.run(config, seed_array, steps, record="bins")
+        out.add(name, np.asarray(result.collisions_per_bin), np.asarray(result.finite))
+    return out
 
 
 def _format_value(v) -> str:
@@ -447,10 +473,12 @@ def variants_from_sweeps(dirs) -> dict[str, np.ndarray]:
 
     if isinstance(dirs, (str, Path)):
         dirs = [dirs]
-    out: dict[str, np.ndarray] = {}
+    out = Variants()
     for d in dirs:
         result = open_sweep(d)
         counts = result.load(["collisions_per_bin"])["collisions_per_bin"]
+        finite = (result.load(["nonfinite_at"])["nonfinite_at"] < 0 if "nonfinite_at" in result.fields
+                  else np.ones(counts.shape[:2], bool))
         if counts.ndim != 3 or counts.shape[0] != len(result.points):
             raise ValueError(f"sweep {d}: collisions_per_bin has shape {counts.shape}, expected "
                              f"[{len(result.points)} grid points, seeds, bins]")
@@ -464,5 +492,5 @@ def variants_from_sweeps(dirs) -> dict[str, np.ndarray]:
                 f"{k}={_format_value(v)}" for k, v in point.items()) + "]"
             if label in out:
                 raise ValueError(f"sweep {d}: variant {label!r} appears twice (in an earlier sweep)")
-            out[label] = np.asarray(counts[g], dtype=np.int64)
+            out.add(label, np.asarray(counts[g], dtype=np.int64), finite[g])
     return out

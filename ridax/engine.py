@@ -229,6 +229,7 @@ class VehicleState:
     teacher: Teacher  # the winning RI's action at the last step, if an RI won
     shaping: tuple = ()  # the shaping reflexes' states
     protocol: Any = None  # the protocol's state (ridax.protocols.LegsState), None without one
+    nonfinite_at: jnp.ndarray = -1  # int32 [], the step its DA's state first held a NaN or inf (-1: never)
 
 
 @struct.dataclass
@@ -268,6 +269,10 @@ class Result:
       ended before the leg did) and its collisions; None otherwise.
     light_found: bool [S, n_legs] with a legs protocol: the leg ended on the light (it tells
       a leg that found the light at its very last step from one that did not find it).
+    nonfinite_at: int32 [S], the step at which the seed's DA state first held a NaN or inf (0:
+      a given or trained-DA RI state already did), -1 where it stayed finite. From that step
+      the vehicle stops: it no longer moves and its steps count for no component, so it never
+      passes for a good performer; statistics leave it out (:attr:`finite`).
     final: the VehicleState after the last step (learner state included).
     """
 
@@ -281,6 +286,7 @@ class Result:
     steps_to_light: Any = None
     leg_collisions: Any = None
     light_found: Any = None
+    nonfinite_at: Any = None
     collisions: Any = None
     winner: Any = None
     reinforcement: Any = None
@@ -290,6 +296,11 @@ class Result:
     def total_collisions(self):
         """int32 [S]."""
         return self.collisions_per_bin.sum(-1)
+
+    @property
+    def finite(self):
+        """bool [S]: the seed's DA (and trained-DA RIs) stayed finite for the whole run."""
+        return self.nonfinite_at < 0
 
 
 def make_vehicle(config: VehicleConfig):
@@ -319,6 +330,7 @@ def make_vehicle(config: VehicleConfig):
             seed=seed, t=jnp.int32(0), row=pose.row, col=pose.col, heading=pose.heading, learner=agent.learner,
             reflexes=agent.reflexes, reinforcement=agent.reinforcement, teacher=agent.teacher,
             shaping=tuple(r.init() for r in shaping), protocol=protocol.init() if protocol is not None else None,
+            nonfinite_at=jnp.where(all_finite((learner_state, reflex_states)), -1, 0).astype(jnp.int32),
         )
 
     def noise(components, seed, t, stream):
@@ -350,23 +362,33 @@ def make_vehicle(config: VehicleConfig):
         shaped, shaping_states = core.decide(shaping, params.shaping, state.shaping, senses, decision.da_action,
                                              noise(shaping, state.seed, t1, rng.STREAM_SHAPING), probe)
 
+        # A DA whose state holds a NaN or inf stops the vehicle from the step it appears: it no
+        # longer moves, and its steps count for no component (never as a good performer).
+        healthy = (state.nonfinite_at < 0) & all_finite(agent.learner)
+        nonfinite_at = jnp.where((state.nonfinite_at < 0) & ~healthy, t1, state.nonfinite_at)
+
+        old_pose = pose
         pose, blocked_move = world.move(pose, action, turn_if_blocked=winner > 0)
-        collided = blocked_move | tried_contact
+        pose = jax.tree.map(lambda new, old: jnp.where(healthy, new, old), pose, old_pose)
+        collided = (blocked_move | tried_contact) & healthy
         da_reinforcement = jnp.where(collided, params.collision_reinforcement,
                                      jnp.where(shaped.winner > 0, shaped.reinforcement, 0.0))
         agent = core.reinforce(agent, decision, da_reinforcement)
         protocol_state = state.protocol
         if protocol is not None:
-            protocol_state, pose = protocol.advance(state.protocol, pose, collided, light_cell)
+            advanced, moved = protocol.advance(state.protocol, pose, collided, light_cell)
+            protocol_state = jax.tree.map(lambda new, old: jnp.where(healthy, new, old), advanced, state.protocol)
+            pose = jax.tree.map(lambda new, old: jnp.where(healthy, new, old), moved, pose)
 
         new_state = VehicleState(
             seed=state.seed, t=t1, row=pose.row, col=pose.col, heading=pose.heading, learner=agent.learner,
             reflexes=agent.reflexes, reinforcement=agent.reinforcement, teacher=agent.teacher,
-            shaping=shaping_states, protocol=protocol_state,
+            shaping=shaping_states, protocol=protocol_state, nonfinite_at=nonfinite_at,
         )
         record = StepRecord(
-            collided=collided, winner=winner.astype(jnp.int8), reinforcement=agent.reinforcement,
-            pose=pose.as_array(), overrode=decision.overrode,
+            collided=collided, winner=jnp.where(healthy, winner, -1).astype(jnp.int8),
+            reinforcement=jnp.where(healthy, agent.reinforcement, 0.0), pose=pose.as_array(),
+            overrode=decision.overrode & healthy,
         )
         if protocol is not None:  # once the protocol is over the vehicle stops: nothing moves, learns or counts
             running = protocol.running(state.protocol)
@@ -378,6 +400,13 @@ def make_vehicle(config: VehicleConfig):
         return new_state, record
 
     return init, step
+
+
+def all_finite(tree):
+    """bool []: every floating leaf of `tree` is finite (a reduction, no host callback)."""
+    leaves = [jnp.isfinite(leaf).all() for leaf in jax.tree.leaves(tree) if jnp.issubdtype(jnp.asarray(leaf).dtype,
+                                                                                       jnp.inexact)]
+    return jnp.stack(leaves).all() if leaves else jnp.bool_(True)
 
 
 def _bin_record(records: StepRecord, n_components: int) -> BinRecord:
@@ -482,7 +511,7 @@ def make_run_one(config: VehicleConfig, steps: int, record: str = "full"):
         return Result(
             seeds=state.seed, collisions_per_bin=bins.collisions, control_per_bin=bins.control,
             positive_per_bin=bins.positive, negative_per_bin=bins.negative, overrides_per_bin=bins.overrides,
-            final=state, **full,
+            final=state, nonfinite_at=state.nonfinite_at, **full,
         )
 
     return run_one

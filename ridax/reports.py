@@ -82,6 +82,30 @@ def _run(config, seeds, steps, learner=None, progress=None, label="", policy_sta
     return engine.run(config, seeds=seeds, steps=steps, learner=learner, policy_states=policy_states)
 
 
+def finite_seeds(results: dict):
+    """(results of the seeds whose DA stayed finite in every vehicle, {vehicle: non-finite
+    seeds}, note lines). Statistics use the first, so a vehicle whose DA went NaN (and stopped)
+    never passes for a good performer; the note names the count. ValueError if fewer than 2
+    seeds are left."""
+    finite = {name: np.asarray(r.finite) for name, r in results.items()}
+    counts = {name: int((~f).sum()) for name, f in finite.items()}
+    if not any(counts.values()):
+        return results, counts, []
+    keep = np.logical_and.reduce(list(finite.values()))
+    n = int(keep.size)
+    if keep.sum() < 2:
+        raise ValueError(f"every seed but {int(keep.sum())} of {n} had a DA that went non-finite "
+                         f"({', '.join(f'{k} {v}' for k, v in counts.items())}); nothing to report")
+    first = {name: int(np.asarray(r.nonfinite_at)[~finite[name]].min()) for name, r in results.items()
+             if counts[name]}
+    note = (f"non-finite DAs (NaN or inf in the state): "
+            + ", ".join(f"{name} {counts[name]} of {n} seeds" + (f" (first at step {first[name]})" if counts[name] else "")
+                        for name in results)
+            + f"; the figures above use the {int(keep.sum())} seeds finite in every vehicle")
+    sliced = {name: jax.tree.map(lambda a: a[keep], r) for name, r in results.items()}
+    return sliced, counts, [note]
+
+
 def _ratio_of_means(samples) -> float:
     """mean(a) / mean(b) of samples [n, 2]; inf where b's mean is 0 (the ratio is unbounded)."""
     a, b = samples[:, 0].mean(), samples[:, 1].mean()
@@ -100,8 +124,9 @@ def task2_report(seeds, arena, load=None, leg_steps=tasks.LEG_STEPS, jog="nudge"
     steps = n_legs * leg_steps if steps is None else steps
     vehicles = {"RIDA": tasks.task2(arena=arena, leg_steps=leg_steps, jog=jog),
                 "no-RI": tasks.task2(ri=False, arena=arena, leg_steps=leg_steps, jog=jog)}
-    results = {name: _run(cfg, seeds, steps, load(cfg) if load else None, progress, name)
-               for name, cfg in vehicles.items()}
+    raw = {name: _run(cfg, seeds, steps, load(cfg) if load else None, progress, name)
+           for name, cfg in vehicles.items()}
+    results, nonfinite, health = finite_seeds(raw)
     lines = [f"Table 7-1: steps to find the light (cap {leg_steps}), collisions, collisions per step; "
              f"mean [95% CI] over the {len(seeds)} seeds whose leg ended within {steps} steps (thesis in parentheses)"]
     summary = {"legs": [list(s) for s in tasks.TABLE_7_1_STARTS], "jog": jog, "leg_steps": leg_steps, "steps": steps}
@@ -139,7 +164,8 @@ def task2_report(seeds, arena, load=None, leg_steps=tasks.LEG_STEPS, jog="nudge"
                            "positive_reinforcement_per_10": positive.round(3).tolist()}
     lines.append("fig. 7-12, RIDA per 10 steps, first 20 bins: light-RI activations / positive reinforcement")
     lines.append("  " + " ".join(f"{j:.2f}/{p:.2f}" for j, p in zip(jogs[:20], positive[:20])))
-    return lines, summary, results
+    summary["nonfinite_seeds"] = nonfinite
+    return lines + health, summary, raw
 
 
 def task3_report(seeds, arena, load=None, steps=100, start=(3, 2, 7), jog="nudge", reinforce="own-move",
@@ -154,8 +180,9 @@ def task3_report(seeds, arena, load=None, steps=100, start=(3, 2, 7), jog="nudge
         readings["pretrain_steps"] = 0
     vehicles = {"RIDA": tasks.task3(**readings),
                 "no-RI": tasks.task3(ri=False, pretrained_with_ri=not own_history, **readings)}
-    results = {name: _run(cfg, seeds, steps, load(cfg) if load else None, progress, name)
-               for name, cfg in vehicles.items()}
+    raw = {name: _run(cfg, seeds, steps, load(cfg) if load else None, progress, name)
+           for name, cfg in vehicles.items()}
+    results, nonfinite, health = finite_seeds(raw)
     positive = {name: np.asarray(r.positive_per_bin).sum(1) * 10.0 / steps for name, r in results.items()}
     ratio = bootstrap_ci(np.stack([positive["RIDA"], positive["no-RI"]], 1), statistic=_ratio_of_means,
                          reps=1000, seed=0)
@@ -183,7 +210,8 @@ def task3_report(seeds, arena, load=None, steps=100, start=(3, 2, 7), jog="nudge
     lines.append("fig. 7-14, RIDA per 10 steps: positive / light-RI / collision-RI activations")
     lines.append("  " + " ".join(f"{p:.2f}/{l:.2f}/{c:.2f}" for p, l, c in zip(
         fig["positive_per_10"], fig["light_ri_activations_per_10"], fig["collision_ri_activations_per_10"])))
-    return lines, summary, results
+    summary["nonfinite_seeds"] = nonfinite
+    return lines + health, summary, raw
 
 
 def task4_report(seeds, arena, load=None, training_steps=tasks.TASK4_TRAINING_STEPS,
@@ -195,8 +223,9 @@ def task4_report(seeds, arena, load=None, training_steps=tasks.TASK4_TRAINING_ST
                 "performance": (tasks.task4(arena=arena, training_steps=training_steps, **steps_kw), performance_steps),
                 "untaught": (tasks.task4(arena=arena, training_steps=training_steps, taught=False), performance_steps)}
     policy_states = {"training": {"teacher": instructor}, "performance": {"teacher": instructor}} if instructor is not None else {}
-    results = {name: _run(cfg, seeds, steps, progress=progress, label=name, policy_states=policy_states.get(name))
-               for name, (cfg, steps) in vehicles.items()}
+    raw = {name: _run(cfg, seeds, steps, progress=progress, label=name, policy_states=policy_states.get(name))
+           for name, (cfg, steps) in vehicles.items()}
+    results, nonfinite, health = finite_seeds(raw)
     training = results["training"]
     caught = np.asarray(training.overrides_per_bin)[:, :, 2].sum(1)
     summary = {
@@ -217,12 +246,15 @@ def task4_report(seeds, arena, load=None, training_steps=tasks.TASK4_TRAINING_ST
         f"(thesis: 1); untaught perceptron {_fmt(summary['untaught_collisions'])}",
         "  collisions per 10 steps (fig. 7-17): " + " ".join(f"{c:.2f}" for c in summary["performance_collisions_per_10"]),
     ]
-    return lines, summary, results
+    summary["nonfinite_seeds"] = nonfinite
+    return lines + health, summary, raw
 
 
 def figures(task: str, results: dict) -> dict:
     """The thesis's figures for a light task's `results` (a report's third value):
-    PNG file name -> (curves {name: [seeds, bins]}, y label, title)."""
+    PNG file name -> (curves {name: [seeds, bins]}, y label, title), over the seeds whose DA
+    stayed finite (:func:`finite_seeds`)."""
+    results = finite_seeds(results)[0]
     per_10 = "per 10 steps"
     if task == "task2":
         rida = results["RIDA"]

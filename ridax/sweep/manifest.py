@@ -18,8 +18,9 @@ from ridax.sweep.grid import grid_points
 #: Per-bin arrays of a Result, stored for every sweep.
 BIN_FIELDS = ("collisions_per_bin", "control_per_bin", "positive_per_bin", "negative_per_bin",
               "overrides_per_bin")
-#: Per-leg arrays, stored when the vehicle has a legs protocol (they are not None).
-EXTRA_FIELDS = ("steps_to_light", "leg_collisions", "light_found")
+#: Per-seed outcome arrays, stored when the run returns them: the per-leg arrays of a legs
+#: protocol, and the step each seed's DA went non-finite (-1: never).
+EXTRA_FIELDS = ("steps_to_light", "leg_collisions", "light_found", "nonfinite_at")
 SWEEP_KIND = "ridax.sweep"
 SWEEP_FORMAT = 1
 
