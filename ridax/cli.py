@@ -542,8 +542,15 @@ def cmd_sweep(args) -> int:
     return 0
 
 
+def _warning_line(message, category, filename, lineno, file=None, line=None):
+    print(f"ridax: warning: {message}", file=sys.stderr)
+
+
 def main(argv=None) -> int:
+    import warnings
+
     args = _parser().parse_args(argv)
+    warnings.showwarning = _warning_line  # a known-divergent setting is one line on stderr
     try:
         return {"run": cmd_run, "compare": cmd_compare, "sweep": cmd_sweep}[args.command](args)
     except ValueError as error:  # configuration and input errors, raised before compiling

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import warnings
 from typing import Any
 
 import jax
@@ -603,6 +604,21 @@ def seeds_array(seeds) -> np.ndarray:
     return array.astype(np.uint32)
 
 
+class DivergenceWarning(UserWarning):
+    """A setting that is valid but was measured to drive seeds' DAs to NaN or inf."""
+
+
+def warn_divergence(config: VehicleConfig, params=None) -> list[str]:
+    """Warn (:class:`DivergenceWarning`) about every known-divergent setting that ``config``'s
+    learner, or a params pytree for it (grid axes allowed), reaches; returns the messages."""
+    learner = config.learner
+    messages = learner.divergence((params if params is not None else config.params()).learner) if isinstance(
+        learner, core.KnownDivergence) else []
+    for message in messages:
+        warnings.warn(message, DivergenceWarning, stacklevel=3)
+    return messages
+
+
 def check_params(config: VehicleConfig, params) -> Params:
     """Check a user-supplied params pytree against the config's structure and for NaNs."""
     if params is None:
@@ -709,6 +725,7 @@ def run(config: VehicleConfig, seeds=1, steps: int | None = None, params=None, r
     devices = resolve_devices(devices)
     _validate.choice("record", record, RECORDS)
     params = check_params(config, params)
+    warn_divergence(config, params)
     if learner is not None:
         learner = check_learner(config, learner, len(seed_array))
     if policy_states is not None or any(not r.trained_on for rs in policy_reflexes(config).values() for r in rs):

@@ -85,3 +85,11 @@ class Learner(Protocol):
 
     def end_phase(self, params, state) -> Any:
         """The state at the end of a training phase (e.g. the perceptron's off-line pass)."""
+
+
+@runtime_checkable
+class KnownDivergence(Protocol):
+    """A learner that knows settings measured to drive its state to NaN or inf."""
+
+    def divergence(self, params) -> list[str]:
+        """One message per known-divergent setting reached by ``params`` (grid axes allowed)."""

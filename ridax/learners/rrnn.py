@@ -47,6 +47,8 @@ from ridax.worlds.grid.arena import N_ACTIONS
 from ridax.rng import signed
 
 CRITICS = ("printed", "conventional")
+#: The conventional form's feature rate from which seeds were measured to go non-finite.
+DIVERGENT_FEATURE_RATE = 0.5
 
 
 @struct.dataclass
@@ -148,6 +150,19 @@ class RRNN:
 
     def end_phase(self, params: RRNNParams, state: RRNNState) -> RRNNState:
         return state
+
+    def divergence(self, params: RRNNParams) -> list[str]:
+        """Warnings for settings measured to drive the weights to NaN or inf (``scripts/health.py``:
+        task 1, 1000 steps, 2048 seeds per setting). ``params`` may carry grid axes."""
+        if self.critic == "printed":
+            return ["learner.critic='printed': App. C as printed went non-finite in 22-100% of seeds within 1000 "
+                    "task-1 steps at every rate measured (60% at the defaults): its traces multiply by the "
+                    "weights they update, so the updates feed back on themselves"]
+        rate = float(jnp.max(jnp.asarray(params.feature_rate)))
+        if rate >= DIVERGENT_FEATURE_RATE:
+            return [f"learner.feature_rate={rate:g}: at 0.5 0.2% of seeds went non-finite within 1000 task-1 "
+                    "steps, at 0.7 99.7%, at 1.0 100%"]
+        return []
 
     def act(self, state: RRNNState, x):
         """The greedy action for x (no noise, no learning): a trained DA used as an RI."""

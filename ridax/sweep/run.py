@@ -96,6 +96,9 @@ def sweep(task, seeds, steps: int, grid: Mapping[str, Sequence] | None = None, o
     layout = _layout(n_seeds, n_points, chunk_seeds, chunk_points)
     record = _record(task_name, config, steps, seed_info, grid, layout, shapes)
     grid_params = _grid_params(config, points)
+    from ridax.engine import warn_divergence
+
+    warn_divergence(config, grid_params)
 
     # -- open the store (process 0), verify what is there
     if n_processes == 1:
