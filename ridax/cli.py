@@ -402,7 +402,7 @@ def cmd_run(args) -> int:
     if args.save_da:
         from ridax import reports
 
-        label, config, result = next((l, c, r) for l, c, r in runs if c.learner.name == "rrnn")
+        label, config, result = next((lab, c, r) for lab, c, r in runs if c.learner.name == "rrnn")
         history = _history(args, loaded_history)
         reports.save_da(args.save_da, config, result, history)
         print(f"wrote {args.save_da} (the {label} vehicle's DAs: {reports.describe_history(history)})")

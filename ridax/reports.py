@@ -98,7 +98,7 @@ def finite_seeds(results: dict):
                          f"({', '.join(f'{k} {v}' for k, v in counts.items())}); nothing to report")
     first = {name: int(np.asarray(r.nonfinite_at)[~finite[name]].min()) for name, r in results.items()
              if counts[name]}
-    note = (f"non-finite DAs (NaN or inf in the state): "
+    note = ("non-finite DAs (NaN or inf in the state): "
             + ", ".join(f"{name} {counts[name]} of {n} seeds" + (f" (first at step {first[name]})" if counts[name] else "")
                         for name in results)
             + f"; the figures above use the {int(keep.sum())} seeds finite in every vehicle")
@@ -208,7 +208,7 @@ def task3_report(seeds, arena, load=None, steps=100, start=(3, 2, 7), jog="nudge
     lines.append(f"  RIDA / no-RI = {ratio[0]:.2f} [{ratio[1]:.2f}, {ratio[2]:.2f}] (thesis: about 2)")
     fig = summary["fig_7_14"]
     lines.append("fig. 7-14, RIDA per 10 steps: positive / light-RI / collision-RI activations")
-    lines.append("  " + " ".join(f"{p:.2f}/{l:.2f}/{c:.2f}" for p, l, c in zip(
+    lines.append("  " + " ".join(f"{p:.2f}/{j:.2f}/{c:.2f}" for p, j, c in zip(
         fig["positive_per_10"], fig["light_ri_activations_per_10"], fig["collision_ri_activations_per_10"])))
     summary["nonfinite_seeds"] = nonfinite
     return lines + health, summary, raw

@@ -1,6 +1,6 @@
 """PPO on CartPole-v1 with and without a balancing reflex (RI) in front of it.
 
-    python scripts/ppo_with_reflex.py [--seeds 64] [--timesteps 100000] [--out scripts/results]
+    python scripts/ppo_with_reflex.py [--seeds 64] [--timesteps 200000] [--out scripts/results]
                                       [--threshold 0.15]
 
 A PureJaxRL-shaped PPO (flax.linen actor-critic MLP, optax Adam, GAE, clipped surrogate):
@@ -39,8 +39,9 @@ whether the learner itself learned, not just the reflex covering for it.
 
 Outputs (``--out``, default ``scripts/results``): ``ppo_with_reflex.json`` (config, machine,
 compile and run seconds per variant, the :func:`ridax.compare.compare_variants` report on falls
-per bin, early/late falls, final evaluation with 95 % CIs and the probability of improvement)
-and ``ppo_with_reflex.png`` (learning curves). Bad arguments: one error line, exit status 2.
+per bin, early/late falls, final evaluation with 95 % CIs and the probability of improvement),
+``ppo_with_reflex.png`` (learning curves) and ``ppo_with_reflex.md`` (the printed summary).
+Bad arguments: one error line, exit status 2.
 """
 
 from __future__ import annotations
@@ -61,7 +62,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import optax
-from flax.linen.initializers import constant, orthogonal
+from flax.linen.initializers import constant
 from flax.training.train_state import TrainState
 
 import ridax
@@ -75,7 +76,7 @@ DEFAULTS = {
     "LR": 2.5e-4,
     "NUM_ENVS": 4,
     "NUM_STEPS": 128,
-    "TOTAL_TIMESTEPS": 100_000,  # env steps per seed, summed over its NUM_ENVS envs
+    "TOTAL_TIMESTEPS": 200_000,  # env steps per seed (over its NUM_ENVS envs): ~4 min for both on 2 CPU cores
     "UPDATE_EPOCHS": 4,
     "NUM_MINIBATCHES": 4,
     "GAMMA": 0.99,
@@ -112,6 +113,35 @@ def balance_reflex(threshold: float = 0.15, reinforcement: float = -1.0, rank: i
 
 
 # ---------------------------------------------------------------------------- the PPO
+def orthogonal(scale: float = 1.0):
+    """flax's orthogonal initializer without LAPACK: the Q of a Gaussian matrix's QR (R's
+    diagonal positive, so Haar-distributed, as ``jax.nn.initializers.orthogonal``), by
+    classical Gram-Schmidt with one re-orthogonalisation, in plain jnp.
+
+    Why not flax's: under ``jit(vmap(train))`` its batched ``geqrf`` custom calls run side by
+    side on XLA's CPU thread pool and, on a 2-core machine (jax 0.10), each waits for pool
+    work that the other's thread would run: the program hangs forever at 0 % CPU, depending on
+    scheduling (seen with 64 seeds; ``jit(vmap(4 x orthogonal(64x64)))`` over 64 keys hangs too).
+    """
+
+    def init(key, shape, dtype=jnp.float32):
+        rows, cols = math.prod(shape[:-1]), shape[-1]
+        m, k = max(rows, cols), min(rows, cols)
+        a = jax.random.normal(key, (m, k), jnp.float32)
+
+        def column(j, q):
+            v, before = a[:, j], jnp.arange(k) < j
+            for _ in range(2):
+                v = v - q @ jnp.where(before, q.T @ v, 0.0)
+            return q.at[:, j].set(v / jnp.linalg.norm(v))
+
+        q = jax.lax.fori_loop(0, k, column, jnp.zeros((m, k), jnp.float32))
+        q = q if rows >= cols else q.T
+        return (scale * q).reshape(shape).astype(dtype)
+
+    return init
+
+
 class ActorCritic(nn.Module):
     action_dim: int
     hidden: int = 64
@@ -297,7 +327,8 @@ def make_train(config: dict | None = None):
                         v_loss = 0.5 * jnp.maximum((value - tgt) ** 2, (v_clipped - tgt) ** 2).mean()
                         ratio = jnp.exp(log_prob - t.log_prob)
                         a = (adv - adv.mean()) / (adv.std() + 1e-8)
-                        actor = -jnp.minimum(ratio * a, jnp.clip(ratio, 1 - c["CLIP_EPS"], 1 + c["CLIP_EPS"]) * a).mean()
+                        clipped = jnp.clip(ratio, 1 - c["CLIP_EPS"], 1 + c["CLIP_EPS"])
+                        actor = -jnp.minimum(ratio * a, clipped * a).mean()
                         entropy = -(jnp.exp(logp_all) * logp_all).sum(-1).mean()
                         total = actor + c["VF_COEF"] * v_loss - c["ENT_COEF"] * entropy
                         return total, jnp.stack([total, v_loss, actor, entropy])
@@ -359,26 +390,33 @@ def machine_info() -> dict:
             "xla_flags": os.environ.get("XLA_FLAGS", "")}
 
 
-def plot(path: Path, falls: dict, evals: dict, bin_steps: int, seeds: int, threshold: float) -> None:
+def plot(path: Path, falls: dict, evals: dict, overrides: dict, bin_steps: int, seeds: int, threshold: float) -> None:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
     from ridax._io import atomic_write
 
-    fig = Figure(figsize=(11.0, 4.2), dpi=120)
+    from matplotlib.ticker import FuncFormatter
+
+    fig = Figure(figsize=(15.0, 4.4), dpi=110)
     FigureCanvasAgg(fig)
-    ax, bx = fig.add_subplot(1, 2, 1), fig.add_subplot(1, 2, 2)
-    for i, (label, a) in enumerate(falls.items()):
-        m, lo, hi = stats.mean_ci(a.astype(np.float64), axis=0)
-        xs = (np.arange(m.size) + 1) * bin_steps
-        ax.plot(xs, m, color=f"C{i}", lw=1.8, label=f"{label} (n={a.shape[0]})")
-        ax.fill_between(xs, lo, hi, color=f"C{i}", alpha=0.25, lw=0)
-    ax.set_xlabel("env steps per seed")
-    ax.set_ylabel(f"falls per {bin_steps} env steps")
-    ax.set_title(f"training falls (RI threshold {threshold} rad), mean and 95% CI")
-    ax.set_ylim(bottom=0)
-    ax.grid(True, alpha=0.3)
-    ax.legend(frameon=False, fontsize="small")
+    ax, cx, bx = fig.add_subplot(1, 3, 1), fig.add_subplot(1, 3, 2), fig.add_subplot(1, 3, 3)
+    kilo = FuncFormatter(lambda x, _: f"{x / 1000:g}k")
+    for axis, curves, ylabel, title in (
+            (ax, falls, f"falls per {bin_steps} env steps", f"training falls (RI at |theta| > {threshold} rad)"),
+            (cx, overrides, f"reflex overrides per {bin_steps} env steps", "overrides of the sampled action")):
+        for i, (label, a) in enumerate(curves.items()):
+            m, lo, hi = stats.mean_ci(a.astype(np.float64), axis=0)
+            xs = (np.arange(m.size) + 1) * bin_steps
+            axis.plot(xs, m, color=f"C{i}", lw=1.6, label=f"{label} (n={a.shape[0]})")
+            axis.fill_between(xs, lo, hi, color=f"C{i}", alpha=0.25, lw=0)
+        axis.set_xlabel("env steps per seed")
+        axis.xaxis.set_major_formatter(kilo)
+        axis.set_ylabel(ylabel)
+        axis.set_title(title + ", mean and 95% CI", fontsize="medium")
+        axis.set_ylim(bottom=0)
+        axis.grid(True, alpha=0.3)
+        axis.legend(frameon=False, fontsize="small")
     labels = list(evals)
     rng = np.random.default_rng(0)
     for i, label in enumerate(labels):
@@ -389,7 +427,7 @@ def plot(path: Path, falls: dict, evals: dict, bin_steps: int, seeds: int, thres
     bx.set_xticks(range(len(labels)), labels)
     bx.set_xlim(-0.5, len(labels) - 0.3)
     bx.set_ylabel("greedy return on the bare env (max 500)")
-    bx.set_title(f"final evaluation without the reflex, {seeds} seeds")
+    bx.set_title(f"greedy policy on the bare env after training, {seeds} seeds", fontsize="medium")
     bx.grid(True, alpha=0.3, axis="y")
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -440,7 +478,8 @@ def experiment(seeds: int, config: dict, seed: int = 0, reps: int = 2000, log=pr
                              "overrides_per_bin": o["overrides_per_bin"].tolist(),
                              "eval_return": o["eval_return"].tolist(), "eval_falls": o["eval_falls"].tolist()}
                      for label, o in outs.items()},
-        "_arrays": {"falls": falls, "eval_return": ev_ret},
+        "_arrays": {"falls": falls, "eval_return": ev_ret,
+                    "overrides": {label: o["overrides_per_bin"] for label, o in outs.items()}},
     }
 
 
@@ -506,7 +545,8 @@ def main(argv=None) -> int:
     res = experiment(args.seeds, config, seed=args.seed, reps=args.reps)
     arrays = res.pop("_arrays")
     res["total_s"] = time.perf_counter() - t0  # both variants and the statistics
-    print(summary(res))
+    text_summary = summary(res)
+    print(text_summary)
     out.mkdir(parents=True, exist_ok=True)
     from ridax._io import atomic_write
 
@@ -514,9 +554,12 @@ def main(argv=None) -> int:
 
     text = json.dumps(_strict(json.loads(json.dumps(res, default=_np_default))), indent=1, allow_nan=False) + "\n"
     atomic_write(out / "ppo_with_reflex.json", lambda f: f.write(text.encode("utf-8")))
-    plot(out / "ppo_with_reflex.png", arrays["falls"], arrays["eval_return"], config["BIN_STEPS"], args.seeds,
-         args.threshold)
-    print(f"wrote {out / 'ppo_with_reflex.json'} and {out / 'ppo_with_reflex.png'} "
+    md = (f"# PPO on CartPole-v1 with and without the balance reflex\n\n`{' '.join(['python'] + sys.argv)}`\n\n"
+          f"![learning curves](ppo_with_reflex.png)\n\n```\n{text_summary}\n```\n")
+    atomic_write(out / "ppo_with_reflex.md", lambda f: f.write(md.encode("utf-8")))
+    plot(out / "ppo_with_reflex.png", arrays["falls"], arrays["eval_return"], arrays["overrides"], config["BIN_STEPS"],
+         args.seeds, args.threshold)
+    print(f"wrote {out / 'ppo_with_reflex.json'}, .md and .png "
           f"(total {time.perf_counter() - t0:.1f} s)")
     return 0
 

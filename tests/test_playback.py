@@ -198,7 +198,9 @@ def test_no_collisions_no_red():
 def test_caption_reports_time_and_collisions():
     # the caption band changes with t and with the collision count
     rows, cols, heads, collided, winner = bumpy_run()
-    band = lambda img: img.crop((0, 0, img.width, CAPTION_PX)).tobytes()
+    def band(img):
+        return img.crop((0, 0, img.width, CAPTION_PX)).tobytes()
+
     a = render_frame(WALLS, rows, cols, heads, 5, collided, winner, cell_px=CELL)
     b = render_frame(WALLS, rows, cols, heads, 6, collided, winner, cell_px=CELL)
     c = render_frame(WALLS, rows, cols, heads, 6, np.zeros_like(collided), winner,
@@ -287,7 +289,7 @@ def test_path_png_opens_and_shows_the_whole_run(tmp_path):
     assert px(rgb, 0, W - 1) == COLLISION_COLOR
     assert px(rgb, 4, 0) == LIGHT_COLOR
     assert px(rgb, 1, 2) == WALL_COLOR
-    (x0, y0), (x1, y1) = cell_center(0, 2, CELL), cell_center(0, 3, CELL)
+    (x0, y0), (x1, _) = cell_center(0, 2, CELL), cell_center(0, 3, CELL)
     assert rgb.getpixel(((x0 + x1) // 2, y0)) == TRAIL_COLOR
     assert os.listdir(out.parent) == ["path.png"]
 
