@@ -32,9 +32,17 @@ def machine() -> dict:
 
     import ridax
 
-    return dict(cpu_model=cpu_model(), cpu_count=os.cpu_count(),
-                cpus_available=len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None,
-                platform=platform.platform(), python=platform.python_version(), jax=jax.__version__,
-                numpy=np.__version__, ridax=ridax.__version__, backend=jax.default_backend(),
-                device_count=jax.device_count(), xla_flags=os.environ.get("XLA_FLAGS", ""),
-                memory_gib=round(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 2**30, 1))
+    return dict(
+        cpu_model=cpu_model(),
+        cpu_count=os.cpu_count(),
+        cpus_available=len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None,
+        platform=platform.platform(),
+        python=platform.python_version(),
+        jax=jax.__version__,
+        numpy=np.__version__,
+        ridax=ridax.__version__,
+        backend=jax.default_backend(),
+        device_count=jax.device_count(),
+        xla_flags=os.environ.get("XLA_FLAGS", ""),
+        memory_gib=round(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 2**30, 1),
+    )

@@ -87,8 +87,8 @@ def run_numpy(config, seeds, steps: int):
     n_in = sensors.SONAR_INPUTS
     weights = signed(uniform(seeds, 0, rng.STREAM_INIT, learner.n_init(n_in)), 1.0)
     v = weights[:, : n_in * p].reshape(n, n_in, p).copy()
-    w = weights[:, n_in * p: n_in * p + p * 5].reshape(n, p, 5).copy()
-    critic_w = weights[:, n_in * p + p * 5: -1].copy()
+    w = weights[:, n_in * p : n_in * p + p * 5].reshape(n, p, 5).copy()
+    critic_w = weights[:, n_in * p + p * 5 : -1].copy()
     critic_b = weights[:, -1].copy()
     trace_v, trace_w = np.zeros_like(v), np.zeros_like(w)
     last_g, last_p = np.zeros((n, p), _F32), np.zeros(n, _F32)
@@ -104,9 +104,19 @@ def run_numpy(config, seeds, steps: int):
     hold = np.zeros(n, np.int64)
     held_action = np.zeros(n, np.int64)  # L
 
-    f32 = {name: _F32(getattr(learner, name)) for name in (
-        "feature_rate", "action_rate", "feature_trace", "action_trace", "discount", "critic_rate",
-        "feature_noise", "action_noise")}
+    f32 = {
+        name: _F32(getattr(learner, name))
+        for name in (
+            "feature_rate",
+            "action_rate",
+            "feature_trace",
+            "action_trace",
+            "discount",
+            "critic_rate",
+            "feature_noise",
+            "action_noise",
+        )
+    }
     collision_r = _F32(config.collision_reinforcement)
     if reflex is not None:
         sustain, reflex_r = reflex.sustain, _F32(reflex.reinforcement)
@@ -130,7 +140,7 @@ def run_numpy(config, seeds, steps: int):
             padded = np.pad(f, ((0, 0), (hood, hood)), constant_values=-np.inf)
             hood_max = padded[:, :p]
             for shift in range(1, 2 * hood + 1):
-                hood_max = np.maximum(hood_max, padded[:, shift: shift + p])
+                hood_max = np.maximum(hood_max, padded[:, shift : shift + p])
             g = np.where(f >= hood_max, f, _F32(0.0))
         else:
             g = f
@@ -145,7 +155,9 @@ def run_numpy(config, seeds, steps: int):
         chosen = np.zeros((n, 5), _F32)
         chosen[rows, da_action] = 1.0
         trace_v = f32["feature_trace"] * trace_v + (_F32(1.0) - f32["feature_trace"]) * (x[:, :, None] * g[:, None, :])
-        trace_w = f32["action_trace"] * trace_w + (_F32(1.0) - f32["action_trace"]) * (g[:, :, None] * chosen[:, None, :])
+        trace_w = f32["action_trace"] * trace_w + (_F32(1.0) - f32["action_trace"]) * (
+            g[:, :, None] * chosen[:, None, :]
+        )
         last_g, last_p, pending = g, p_now, np.ones(n, bool)
 
         # whiskers test the DA's move
@@ -190,7 +202,17 @@ def run_numpy(config, seeds, steps: int):
     padded[:, :steps] = collisions
     return dict(
         collisions_per_bin=padded.reshape(n, n_bins, width).sum(-1, dtype=np.int32),
-        collisions=collisions, winner=winners,
-        final=dict(v=v, w=w, trace_v=trace_v, trace_w=trace_w, critic_w=critic_w, critic_b=critic_b,
-                   row=row, col=col, heading=heading),
+        collisions=collisions,
+        winner=winners,
+        final=dict(
+            v=v,
+            w=w,
+            trace_v=trace_v,
+            trace_w=trace_w,
+            critic_w=critic_w,
+            critic_b=critic_b,
+            row=row,
+            col=col,
+            heading=heading,
+        ),
     )

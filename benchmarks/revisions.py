@@ -47,8 +47,13 @@ print(json.dumps(out))
 
 
 def measure(tree: Path, sizes: str, steps: int, repeats: int) -> dict:
-    proc = subprocess.run([sys.executable, "-c", HARNESS, str(tree), sizes, str(steps), str(repeats)],
-                          capture_output=True, text=True, check=True, env={"PATH": "/usr/bin:/bin", "XLA_FLAGS": ""})
+    proc = subprocess.run(
+        [sys.executable, "-c", HARNESS, str(tree), sizes, str(steps), str(repeats)],
+        capture_output=True,
+        text=True,
+        check=True,
+        env={"PATH": "/usr/bin:/bin", "XLA_FLAGS": ""},
+    )
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
@@ -72,15 +77,21 @@ def main(argv=None) -> int:
             print(f"round {r + 1}: {name}", file=sys.stderr, flush=True)
             runs[name].append(measure(trees[name], args.sizes, args.steps, args.repeats))
     sizes = args.sizes.split(",")
-    best = {name: {n: max((run[n] for run in runs[name]), key=lambda row: row["steps_per_s"]) for n in sizes}
-            for name in trees}
-    lines = [f"task 1, {args.steps} steps, 1 device, best of {args.rounds} rounds x {args.repeats} calls",
-             "| N | base M steps/s | this M steps/s | this / base | base compile s | this compile s |",
-             "|---|---|---|---|---|---|"]
+    best = {
+        name: {n: max((run[n] for run in runs[name]), key=lambda row: row["steps_per_s"]) for n in sizes}
+        for name in trees
+    }
+    lines = [
+        f"task 1, {args.steps} steps, 1 device, best of {args.rounds} rounds x {args.repeats} calls",
+        "| N | base M steps/s | this M steps/s | this / base | base compile s | this compile s |",
+        "|---|---|---|---|---|---|",
+    ]
     for n in sizes:
         b, t = best["base"][n], best["this"][n]
-        lines.append(f"| {n} | {b['steps_per_s'] / 1e6:.2f} | {t['steps_per_s'] / 1e6:.2f} | "
-                     f"{t['steps_per_s'] / b['steps_per_s']:.2f} | {b['compile_s']:.2f} | {t['compile_s']:.2f} |")
+        lines.append(
+            f"| {n} | {b['steps_per_s'] / 1e6:.2f} | {t['steps_per_s'] / 1e6:.2f} | "
+            f"{t['steps_per_s'] / b['steps_per_s']:.2f} | {b['compile_s']:.2f} | {t['compile_s']:.2f} |"
+        )
     text = "\n".join(lines + [f"load average before/after: {before} / {loadavg()}"])
     print(text)
     report = dict(machine=machine(), base=str(trees["base"]), steps=args.steps, runs=runs, best=best, table=text)

@@ -55,36 +55,67 @@ def run_one(n: int, steps: int, devices: int, workdir: Path, keep: bool) -> dict
     out = workdir / f"sweep_{devices}dev_{n}"
     shutil.rmtree(out, ignore_errors=True)
     env = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"}
-    env.update(PYTHONPATH=str(REPO), JAX_PLATFORMS="cpu",
-               XLA_FLAGS=f"--xla_force_host_platform_device_count={devices}")
+    env.update(PYTHONPATH=str(REPO), JAX_PLATFORMS="cpu", XLA_FLAGS=f"--xla_force_host_platform_device_count={devices}")
     before = loadavg()
-    done = subprocess.run([sys.executable, "-c", CHILD, str(n), str(steps), str(out)], env=env, cwd=REPO,
-                          stdout=subprocess.PIPE, text=True, check=True)
+    done = subprocess.run(
+        [sys.executable, "-c", CHILD, str(n), str(steps), str(out)],
+        env=env,
+        cwd=REPO,
+        stdout=subprocess.PIPE,
+        text=True,
+        check=True,
+    )
     row = json.loads(done.stdout.strip().splitlines()[-1])
-    row.update(loadavg_before=before, loadavg_after=loadavg(),
-               vehicle_steps_per_s=n * steps / row["wall_s"],
-               vehicle_steps_per_s_excluding_compile=n * steps / max(row["wall_s"] - row["compile_s"], 1e-9))
+    row.update(
+        loadavg_before=before,
+        loadavg_after=loadavg(),
+        vehicle_steps_per_s=n * steps / row["wall_s"],
+        vehicle_steps_per_s_excluding_compile=n * steps / max(row["wall_s"] - row["compile_s"], 1e-9),
+    )
     if not keep:
         shutil.rmtree(out, ignore_errors=True)
-    print(f"  {devices} device(s), {n} seeds x {steps} steps: {row['wall_s']:.1f} s, "
-          f"{row['vehicle_steps_per_s'] / 1e6:.2f} M vehicle-steps/s, peak RSS {row['peak_rss_bytes'] / 2**20:.0f} MiB, "
-          f"{row['bytes_written'] / 2**20:.1f} MiB written", file=sys.stderr, flush=True)
+    print(
+        f"  {devices} device(s), {n} seeds x {steps} steps: {row['wall_s']:.1f} s, "
+        f"{row['vehicle_steps_per_s'] / 1e6:.2f} M vehicle-steps/s, peak RSS {row['peak_rss_bytes'] / 2**20:.0f} MiB, "
+        f"{row['bytes_written'] / 2**20:.1f} MiB written",
+        file=sys.stderr,
+        flush=True,
+    )
     return row
 
 
 def table(rows) -> str:
-    header = ("seeds", "devices", "chunks x seeds", "wall s", "compile s", "M vehicle-steps/s",
-              "excl. compile", "vs 1 device", "peak RSS MiB", "MiB written")
+    header = (
+        "seeds",
+        "devices",
+        "chunks x seeds",
+        "wall s",
+        "compile s",
+        "M vehicle-steps/s",
+        "excl. compile",
+        "vs 1 device",
+        "peak RSS MiB",
+        "MiB written",
+    )
     one = {r["seeds"]: r for r in rows if r["devices"] == 1}
     lines = []
     body = []
     for r in rows:
         base = one.get(r["seeds"])
-        body.append((f"{r['seeds']:,}", str(r["devices"]), f"{r['chunks']['n_chunks']} x {r['chunks']['chunk_seeds']}",
-                     f"{r['wall_s']:.1f}", f"{r['compile_s']:.1f}", f"{r['vehicle_steps_per_s'] / 1e6:.2f}",
-                     f"{r['vehicle_steps_per_s_excluding_compile'] / 1e6:.2f}",
-                     f"{r['vehicle_steps_per_s'] / base['vehicle_steps_per_s']:.2f}" if base else "-",
-                     f"{r['peak_rss_bytes'] / 2**20:.0f}", f"{r['bytes_written'] / 2**20:.1f}"))
+        body.append(
+            (
+                f"{r['seeds']:,}",
+                str(r["devices"]),
+                f"{r['chunks']['n_chunks']} x {r['chunks']['chunk_seeds']}",
+                f"{r['wall_s']:.1f}",
+                f"{r['compile_s']:.1f}",
+                f"{r['vehicle_steps_per_s'] / 1e6:.2f}",
+                f"{r['vehicle_steps_per_s_excluding_compile'] / 1e6:.2f}",
+                f"{r['vehicle_steps_per_s'] / base['vehicle_steps_per_s']:.2f}" if base else "-",
+                f"{r['peak_rss_bytes'] / 2**20:.0f}",
+                f"{r['bytes_written'] / 2**20:.1f}",
+            )
+        )
     widths = [max(len(h), *(len(b[i]) for b in body)) for i, h in enumerate(header)]
     lines.append("  ".join(h.rjust(w) for h, w in zip(header, widths)))
     lines += ["  ".join(c.rjust(w) for c, w in zip(b, widths)) for b in body]
@@ -110,8 +141,14 @@ def main():
     for n in sizes:
         for d in devices:
             rows.append(run_one(n, args.steps, d, workdir, args.keep))
-    report = dict(benchmark="ridax.sweep end to end (storage included), task 1", steps=args.steps,
-                  machine=machine(), rows=rows, table=table(rows), measured=time.strftime("%Y-%m-%d %H:%M:%S"))
+    report = dict(
+        benchmark="ridax.sweep end to end (storage included), task 1",
+        steps=args.steps,
+        machine=machine(),
+        rows=rows,
+        table=table(rows),
+        measured=time.strftime("%Y-%m-%d %H:%M:%S"),
+    )
     out = Path(args.out)
     if out.exists():  # keep rows of other sizes from earlier runs (e.g. a separate --million run)
         try:
@@ -126,8 +163,10 @@ def main():
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(report, indent=2) + "\n")
     print(report["table"])
-    print(f"machine: {report['machine']['cpu_model']}, {report['machine']['cpu_count']} cores, "
-          f"{report['machine']['memory_gib']} GiB; jax {report['machine']['jax']}; wrote {out}")
+    print(
+        f"machine: {report['machine']['cpu_model']}, {report['machine']['cpu_count']} cores, "
+        f"{report['machine']['memory_gib']} GiB; jax {report['machine']['jax']}; wrote {out}"
+    )
     if not args.workdir and not args.keep:
         shutil.rmtree(workdir, ignore_errors=True)
 

@@ -48,9 +48,18 @@ def parse_args(argv=None):
     parser.add_argument("--numpy-min-steps", type=int, default=5)
     parser.add_argument("--no-numpy", action="store_true")
     parser.add_argument("--no-sharded", action="store_true")
-    parser.add_argument("--out", type=str, default=None, help="JSON path (default benchmarks/results/throughput.json; none with --quick)")
-    parser.add_argument("--devices", type=int, default=None,
-                        help="internal: run only the sharded engine on this many host devices, print JSON")
+    parser.add_argument(
+        "--out",
+        type=str,
+        default=None,
+        help="JSON path (default benchmarks/results/throughput.json; none with --quick)",
+    )
+    parser.add_argument(
+        "--devices",
+        type=int,
+        default=None,
+        help="internal: run only the sharded engine on this many host devices, print JSON",
+    )
     args = parser.parse_args(argv)
     if args.sizes:
         args.sizes = tuple(int(s) for s in args.sizes.split(","))
@@ -65,8 +74,9 @@ def parse_args(argv=None):
 
 ARGS = parse_args()
 if ARGS.devices is not None:  # must precede the first jax import
-    os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "")
-                               + f" --xla_force_host_platform_device_count={ARGS.devices}").strip()
+    os.environ["XLA_FLAGS"] = (
+        os.environ.get("XLA_FLAGS", "") + f" --xla_force_host_platform_device_count={ARGS.devices}"
+    ).strip()
 
 import jax  # noqa: E402
 import numpy as np  # noqa: E402
@@ -101,10 +111,20 @@ def engine_rows(config, args, sharded: bool):
         host_seeds = np.arange(n, dtype=np.uint32)
         seeds = shard_seeds(host_seeds) if sharded else jax.device_put(host_seeds, jax.devices()[0])
         compile_s, best, calls = time_engine(config, args.steps, seeds, args.repeats, args.budget)
-        rows[n] = dict(compile_s=compile_s, run_s=best, calls=calls, steps=args.steps,
-                       seeds_run=int(seeds.shape[0]), steps_per_s=n * args.steps / best)
-        print(f"  engine {'sharded' if sharded else '1-dev'} N={n}: {rows[n]['steps_per_s'] / 1e6:.3f} M steps/s "
-              f"(best of {calls}, {best:.3f} s; compile {compile_s:.2f} s)", file=sys.stderr, flush=True)
+        rows[n] = dict(
+            compile_s=compile_s,
+            run_s=best,
+            calls=calls,
+            steps=args.steps,
+            seeds_run=int(seeds.shape[0]),
+            steps_per_s=n * args.steps / best,
+        )
+        print(
+            f"  engine {'sharded' if sharded else '1-dev'} N={n}: {rows[n]['steps_per_s'] / 1e6:.3f} M steps/s "
+            f"(best of {calls}, {best:.3f} s; compile {compile_s:.2f} s)",
+            file=sys.stderr,
+            flush=True,
+        )
     return rows
 
 
@@ -135,8 +155,11 @@ def numpy_rows(config, args):
         numpy_vehicle.run_numpy(config, seeds, steps)
         elapsed = time.perf_counter() - start
         rows[n] = dict(run=True, steps=steps, run_s=elapsed, steps_per_s=n * steps / elapsed)
-        print(f"  numpy N={n}: {rows[n]['steps_per_s'] / 1e6:.3f} M steps/s ({steps} steps, {elapsed:.2f} s)",
-              file=sys.stderr, flush=True)
+        print(
+            f"  numpy N={n}: {rows[n]['steps_per_s'] / 1e6:.3f} M steps/s ({steps} steps, {elapsed:.2f} s)",
+            file=sys.stderr,
+            flush=True,
+        )
     return rows
 
 
@@ -150,14 +173,30 @@ def memory(config, steps):
     out_bytes = sum(leaf.size * leaf.dtype.itemsize for leaf in jax.tree.leaves(result))
     bins_bytes = out_bytes - sum(leaf.size * leaf.dtype.itemsize for leaf in jax.tree.leaves(result.final))
     learner = {name: int(np.prod(leaf.shape)) * leaf.dtype.itemsize for name, leaf in vars(state.learner).items()}
-    return dict(state_bytes_per_arena=int(state_bytes), learner_state_bytes=learner,
-                bins_output_bytes_per_arena=int(bins_bytes),
-                bins_output_bytes_per_arena_with_final_state=int(out_bytes), steps=steps)
+    return dict(
+        state_bytes_per_arena=int(state_bytes),
+        learner_state_bytes=learner,
+        bins_output_bytes_per_arena=int(bins_bytes),
+        bins_output_bytes_per_arena_with_final_state=int(out_bytes),
+        steps=steps,
+    )
 
 
 def run_sharded_subprocess(args, n_devices):
-    command = [sys.executable, __file__, "--devices", str(n_devices), "--sizes", ",".join(map(str, args.sizes)),
-               "--steps", str(args.steps), "--repeats", str(args.repeats), "--budget", str(args.budget)]
+    command = [
+        sys.executable,
+        __file__,
+        "--devices",
+        str(n_devices),
+        "--sizes",
+        ",".join(map(str, args.sizes)),
+        "--steps",
+        str(args.steps),
+        "--repeats",
+        str(args.repeats),
+        "--budget",
+        str(args.budget),
+    ]
     done = subprocess.run(command, stdout=subprocess.PIPE, text=True, check=True)
     return json.loads(done.stdout.strip().splitlines()[-1])
 
@@ -168,34 +207,51 @@ def fmt_rate(rate):
 
 def table(report):
     lines = []
-    header = ("N", "engine 1-dev steps/s", "engine sharded steps/s", "NumPy steps/s", "engine/NumPy",
-              "sharded/1-dev", "compile s (1-dev / sharded)")
+    header = (
+        "N",
+        "engine 1-dev steps/s",
+        "engine sharded steps/s",
+        "NumPy steps/s",
+        "engine/NumPy",
+        "sharded/1-dev",
+        "compile s (1-dev / sharded)",
+    )
     rows = []
     for row in report["sizes"]:
         one, sh, npy = row["engine_1dev"], row.get("engine_sharded"), row.get("numpy")
         np_rate = npy["steps_per_s"] if npy and npy.get("run") else None
-        rows.append((
-            str(row["N"]), fmt_rate(one["steps_per_s"]), fmt_rate(sh["steps_per_s"] if sh else None),
-            fmt_rate(np_rate) + (f" ({npy['steps']} st)" if np_rate else ""),
-            f"{one['steps_per_s'] / np_rate:.1f}x" if np_rate else "-",
-            f"{sh['steps_per_s'] / one['steps_per_s']:.2f}" if sh else "-",
-            f"{one['compile_s']:.2f}" + (f" / {sh['compile_s']:.2f}" if sh else ""),
-        ))
+        rows.append(
+            (
+                str(row["N"]),
+                fmt_rate(one["steps_per_s"]),
+                fmt_rate(sh["steps_per_s"] if sh else None),
+                fmt_rate(np_rate) + (f" ({npy['steps']} st)" if np_rate else ""),
+                f"{one['steps_per_s'] / np_rate:.1f}x" if np_rate else "-",
+                f"{sh['steps_per_s'] / one['steps_per_s']:.2f}" if sh else "-",
+                f"{one['compile_s']:.2f}" + (f" / {sh['compile_s']:.2f}" if sh else ""),
+            )
+        )
     widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(header)]
     lines.append("  ".join(h.rjust(w) for h, w in zip(header, widths)))
     lines.extend("  ".join(c.rjust(w) for c, w in zip(r, widths)) for r in rows)
     mem, mach = report["memory"], report["machine"]
     lines.append("")
-    lines.append(f"steps per run: {report['steps']} (engine); NumPy steps in brackets. "
-                 f"Sharded: {report.get('sharded_devices', '-')} host devices "
-                 f"(results equal to one device: {report.get('sharded_equals_one_device', '-')}).")
-    lines.append(f"memory per arena: carried state {mem['state_bytes_per_arena']} B "
-                 f"(learner {sum(mem['learner_state_bytes'].values())} B: "
-                 + ", ".join(f"{k} {v}" for k, v in mem["learner_state_bytes"].items())
-                 + f"); 'bins' output {mem['bins_output_bytes_per_arena']} B per {mem['steps']} steps "
-                 f"({mem['bins_output_bytes_per_arena_with_final_state']} B with the final state)")
-    lines.append(f"machine: {mach['cpu_model']}, {mach['cpu_count']} cores; jax {mach['jax']} ({mach['backend']}); "
-                 f"load average before/after {report['loadavg_before']} / {report['loadavg_after']}")
+    lines.append(
+        f"steps per run: {report['steps']} (engine); NumPy steps in brackets. "
+        f"Sharded: {report.get('sharded_devices', '-')} host devices "
+        f"(results equal to one device: {report.get('sharded_equals_one_device', '-')})."
+    )
+    lines.append(
+        f"memory per arena: carried state {mem['state_bytes_per_arena']} B "
+        f"(learner {sum(mem['learner_state_bytes'].values())} B: "
+        + ", ".join(f"{k} {v}" for k, v in mem["learner_state_bytes"].items())
+        + f"); 'bins' output {mem['bins_output_bytes_per_arena']} B per {mem['steps']} steps "
+        f"({mem['bins_output_bytes_per_arena_with_final_state']} B with the final state)"
+    )
+    lines.append(
+        f"machine: {mach['cpu_model']}, {mach['cpu_count']} cores; jax {mach['jax']} ({mach['backend']}); "
+        f"load average before/after {report['loadavg_before']} / {report['loadavg_after']}"
+    )
     return "\n".join(lines)
 
 
@@ -203,12 +259,25 @@ def main(args):
     config = ridax.tasks.task1()
     if args.devices is not None:
         rows = engine_rows(config, args, sharded=True)
-        print(json.dumps(dict(devices=jax.device_count(), rows={str(k): v for k, v in rows.items()},
-                              sharded_equals_one_device=sharded_check(config))))
+        print(
+            json.dumps(
+                dict(
+                    devices=jax.device_count(),
+                    rows={str(k): v for k, v in rows.items()},
+                    sharded_equals_one_device=sharded_check(config),
+                )
+            )
+        )
         return
-    report = dict(benchmark="task-1 vehicle steps per second", config=config.name, steps=args.steps,
-                  quick=args.quick, machine=machine(), loadavg_before=loadavg(),
-                  memory=memory(config, args.steps))
+    report = dict(
+        benchmark="task-1 vehicle steps per second",
+        config=config.name,
+        steps=args.steps,
+        quick=args.quick,
+        machine=machine(),
+        loadavg_before=loadavg(),
+        memory=memory(config, args.steps),
+    )
     print(f"engine on {jax.device_count()} device ({jax.devices()[0].platform}), {args.steps} steps", file=sys.stderr)
     one = engine_rows(config, args, sharded=False)
     sharded = None
@@ -223,8 +292,15 @@ def main(args):
         print("NumPy loop", file=sys.stderr, flush=True)
         numpy_result = numpy_rows(config, args)
     report["loadavg_after"] = loadavg()
-    report["sizes"] = [dict(N=n, engine_1dev=one[n], engine_sharded=sharded[n] if sharded else None,
-                            numpy=numpy_result[n] if numpy_result else None) for n in args.sizes]
+    report["sizes"] = [
+        dict(
+            N=n,
+            engine_1dev=one[n],
+            engine_sharded=sharded[n] if sharded else None,
+            numpy=numpy_result[n] if numpy_result else None,
+        )
+        for n in args.sizes
+    ]
     text = table(report)
     print(text)
     out = args.out or (None if args.quick else str(HERE / "results" / "throughput.json"))

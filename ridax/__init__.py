@@ -12,6 +12,22 @@ from ridax.wrappers import ReflexWrapper  # noqa: E402
 from ridax import sweep  # noqa: E402  (a callable module: ridax.sweep(...) runs a sweep)
 
 __all__ = [
-    "arena", "core", "engine", "learners", "protocols", "reflexes", "sensors", "tasks",
-    "ArenaEnv", "Params", "ReflexWrapper", "Result", "VehicleConfig", "compare_variants", "jit", "make_run", "run", "sweep",
+    "arena",
+    "core",
+    "engine",
+    "learners",
+    "protocols",
+    "reflexes",
+    "sensors",
+    "tasks",
+    "ArenaEnv",
+    "Params",
+    "ReflexWrapper",
+    "Result",
+    "VehicleConfig",
+    "compare_variants",
+    "jit",
+    "make_run",
+    "run",
+    "sweep",
 ]

@@ -6,6 +6,7 @@ array and a ``__ridax__.npy`` member, a uint8 array of UTF-8 JSON whose header h
 ``format`` marker, a ``version``, the arrays' ``leaves`` (key, shape, dtype) and the
 ``sha256`` of their bytes. Reading never unpickles (``allow_pickle=False``).
 """
+
 from __future__ import annotations
 
 import contextlib
@@ -25,8 +26,7 @@ import numpy as np
 
 HEADER_KEY = "__ridax__"
 _ZIP_MAGIC = (b"PK\x03\x04", b"PK\x05\x06")
-_READ_ERRORS = (zipfile.BadZipFile, zlib.error, EOFError, OSError, ValueError,
-                KeyError, UnicodeDecodeError, TypeError)
+_READ_ERRORS = (zipfile.BadZipFile, zlib.error, EOFError, OSError, ValueError, KeyError, UnicodeDecodeError, TypeError)
 
 
 # ---------------------------------------------------------------------------- writes
@@ -142,6 +142,7 @@ def dtype_from_str(s: str) -> np.dtype:
         return np.dtype(s)
     except TypeError:
         import ml_dtypes  # extension dtypes (bfloat16, float8_*) that numpy knows only once imported
+
         try:
             return np.dtype(getattr(ml_dtypes, s))
         except AttributeError:
@@ -195,9 +196,13 @@ def write_npz(path: str | os.PathLike, arrays: Mapping[str, np.ndarray], header:
 
 
 def _valid_leaf(e: Any) -> bool:
-    if not (isinstance(e, dict) and isinstance(e.get("key"), str) and isinstance(e.get("dtype"), str)
-            and isinstance(e.get("shape"), list)
-            and all(isinstance(n, int) and not isinstance(n, bool) and n >= 0 for n in e["shape"])):
+    if not (
+        isinstance(e, dict)
+        and isinstance(e.get("key"), str)
+        and isinstance(e.get("dtype"), str)
+        and isinstance(e.get("shape"), list)
+        and all(isinstance(n, int) and not isinstance(n, bool) and n >= 0 for n in e["shape"])
+    ):
         return False
     try:
         dtype_from_str(e["dtype"])
@@ -231,8 +236,10 @@ class NpzReader:
             self.header = self._read_header()
             v = self.header.get("version")
             if v not in versions:
-                raise err(f"{p}: unsupported {marker} format version {v!r} "
-                          f"(this ridax reads version(s) {', '.join(map(str, versions))})")
+                raise err(
+                    f"{p}: unsupported {marker} format version {v!r} "
+                    f"(this ridax reads version(s) {', '.join(map(str, versions))})"
+                )
         except BaseException:
             self._zf.close()
             raise
@@ -291,8 +298,10 @@ class NpzReader:
             except _READ_ERRORS as e_:
                 raise err(f"{p} is truncated or corrupted (cannot read array {k!r}: {e_})") from e_
             if list(a.shape) != list(e["shape"]) or a.dtype != want:
-                raise err(f"{p} is corrupted: array {k!r} has shape {a.shape} dtype {a.dtype}, "
-                          f"header says {tuple(e['shape'])} {e['dtype']}")
+                raise err(
+                    f"{p} is corrupted: array {k!r} has shape {a.shape} dtype {a.dtype}, "
+                    f"header says {tuple(e['shape'])} {e['dtype']}"
+                )
             out[k] = a
         if sha256_arrays(out.items()) != self.header["sha256"]:
             raise err(f"{p} is corrupted: SHA-256 checksum mismatch in its array data")

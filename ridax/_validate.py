@@ -6,8 +6,9 @@ import math
 import numbers
 
 
-def number(field: str, value, lo: float | None = None, hi: float | None = None,
-           lo_open: bool = False, hi_open: bool = False) -> float:
+def number(
+    field: str, value, lo: float | None = None, hi: float | None = None, lo_open: bool = False, hi_open: bool = False
+) -> float:
     """Check a finite real number in [lo, hi] (ends optionally open); ValueError names `field`."""
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise ValueError(f"{field}: expected a number, got {value!r}")

@@ -11,6 +11,7 @@ leaf's key/shape/dtype and a SHA-256 of the leaf bytes.
 Typed PRNG key leaves (``jax.random.key``) are stored as their key data and re-wrapped
 on load; legacy ``PRNGKey`` uint32 arrays are plain arrays.
 """
+
 from __future__ import annotations
 
 import os
@@ -84,8 +85,7 @@ def save(path: str | os.PathLike, tree: Any, metadata: dict) -> Path:
 def _check_expect(path: Path, meta: dict, expect: dict | None) -> None:
     for k, want in (expect or {}).items():
         if k not in meta:
-            raise CheckpointError(f"{path}: metadata has no key {k!r} (expected {want!r}); "
-                                  f"it has {sorted(meta)}")
+            raise CheckpointError(f"{path}: metadata has no key {k!r} (expected {want!r}); it has {sorted(meta)}")
         found = meta[k]
         try:
             ok = found == want or found == json_normalize(want)
@@ -97,8 +97,9 @@ def _check_expect(path: Path, meta: dict, expect: dict | None) -> None:
 
 def _key_spec(impl: str, data_shape: tuple[int, ...]) -> Any:
     """The ShapeDtypeStruct of the key array that wraps key data of ``data_shape``."""
-    return jax.eval_shape(lambda d: jax.random.wrap_key_data(d, impl=impl),
-                          jax.ShapeDtypeStruct(data_shape, jnp.uint32))
+    return jax.eval_shape(
+        lambda d: jax.random.wrap_key_data(d, impl=impl), jax.ShapeDtypeStruct(data_shape, jnp.uint32)
+    )
 
 
 def load(path: str | os.PathLike, like: Any, expect: dict | None = None) -> tuple[Any, dict]:
@@ -142,21 +143,25 @@ def load(path: str | os.PathLike, like: Any, expect: dict | None = None) -> tupl
                 try:
                     spec = _key_spec(prng_keys[key], s_shape)
                 except Exception as ex:
-                    raise CheckpointError(f"{path} is corrupted: PRNG key leaf {key} "
-                                          f"({prng_keys[key]}, data shape {s_shape}): {ex}") from ex
+                    raise CheckpointError(
+                        f"{path} is corrupted: PRNG key leaf {key} ({prng_keys[key]}, data shape {s_shape}): {ex}"
+                    ) from ex
                 s_shape, s_dtype, s_name = tuple(spec.shape), spec.dtype, str(spec.dtype)
             else:
                 s_dtype = dtype_from_str(s_dtype)
                 s_name = s_dtype.name
             if (key in prng_keys) != _is_key_dtype(t_dtype):
-                raise CheckpointError(f"{path}: dtype mismatch for leaf {key}: "
-                                      f"stored {s_name}, template expects {t_dtype}")
+                raise CheckpointError(
+                    f"{path}: dtype mismatch for leaf {key}: stored {s_name}, template expects {t_dtype}"
+                )
             if s_shape != t_shape:
-                raise CheckpointError(f"{path}: shape mismatch for leaf {key}: "
-                                      f"stored {s_shape}, template expects {t_shape}")
+                raise CheckpointError(
+                    f"{path}: shape mismatch for leaf {key}: stored {s_shape}, template expects {t_shape}"
+                )
             if (str(s_dtype) != str(t_dtype)) if key in prng_keys else (s_dtype != np.dtype(t_dtype)):
-                raise CheckpointError(f"{path}: dtype mismatch for leaf {key}: "
-                                      f"stored {s_name}, template expects {t_dtype}")
+                raise CheckpointError(
+                    f"{path}: dtype mismatch for leaf {key}: stored {s_name}, template expects {t_dtype}"
+                )
 
         arrays = r.read_all()
 

@@ -33,101 +33,168 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"ridax {ridax.__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
     run = sub.add_parser(
-        "run", help="run a thesis task over many seeds and compare it with the thesis",
+        "run",
+        help="run a thesis task over many seeds and compare it with the thesis",
         description="Run a thesis task (and, for task1, its RI-only and DA-only comparison vehicles) "
-                    "over many seeds as one compiled program; print collisions per 100 steps with "
-                    "95%% confidence intervals next to the thesis's figures.",
+        "over many seeds as one compiled program; print collisions per 100 steps with "
+        "95%% confidence intervals next to the thesis's figures.",
     )
-    run.add_argument("task", choices=TASKS, help="task0: collision RI alone; task1: RRNN DA + collision RI; "
-                     "task2: find the light (Table 7-1); task3: avoid the light; task4: the cascade")
+    run.add_argument(
+        "task",
+        choices=TASKS,
+        help="task0: collision RI alone; task1: RRNN DA + collision RI; "
+        "task2: find the light (Table 7-1); task3: avoid the light; task4: the cascade",
+    )
     run.add_argument("--no-ri", action="store_true", help="run only the vehicle without reflexive instructors")
     run.add_argument("--seeds", type=int, default=256, help="number of seeds (0..N-1), default 256")
-    run.add_argument("--steps", type=int, default=None,
-                     help="time steps per vehicle, default 100 (the thesis); task2: default every leg's "
-                          "cap (5 x --leg-steps); task4: the whole run, training then performance, default 300")
-    run.add_argument("--leg-steps", type=int, default=None,
-                     help="task2: the step cap of each of Table 7-1's five legs, default 400")
-    run.add_argument("--performance-steps", type=int, default=None,
-                     help="task4: the last steps of the run, with no RI (the performance phase), default 100")
+    run.add_argument(
+        "--steps",
+        type=int,
+        default=None,
+        help="time steps per vehicle, default 100 (the thesis); task2: default every leg's "
+        "cap (5 x --leg-steps); task4: the whole run, training then performance, default 300",
+    )
+    run.add_argument(
+        "--leg-steps", type=int, default=None, help="task2: the step cap of each of Table 7-1's five legs, default 400"
+    )
+    run.add_argument(
+        "--performance-steps",
+        type=int,
+        default=None,
+        help="task4: the last steps of the run, with no RI (the performance phase), default 100",
+    )
     run.add_argument("--arena", default=None, help="an ASCII map file (default: the thesis arena)")
-    run.add_argument("--sustain", type=int, default=None, help="task0, task1: steps the collision RI keeps control, default 1")
+    run.add_argument(
+        "--sustain", type=int, default=None, help="task0, task1: steps the collision RI keeps control, default 1"
+    )
     run.add_argument("--out", default=None, help="directory for summary.json, per-seed arrays (.npz) and pictures")
-    run.add_argument("--save-da", default=None, metavar="FILE",
-                     help="save the trained DAs to FILE (tasks 1, 2: the RIDA vehicle's; 3: RIDA's after task 3; "
-                          "4: the perceptrons after training)")
-    run.add_argument("--load-da", default=None, metavar="FILE",
-                     help="start the DAs from FILE (tasks 1-3; task 3 then skips its task-2 training)")
-    run.add_argument("--load-teacher", default=None, metavar="FILE",
-                     help="task4: the instructor is the task-1 DA in FILE (saved by ridax run task1 --save-da) "
-                          "instead of one trained 500 steps on task 1 in the run")
-    run.add_argument("--jog", choices=("nudge", "replace"), default=None,
-                     help="tasks 2, 3: the light RI nudges the DA's action one heading unit (default) "
-                          "or replaces it with a quarter turn")
-    run.add_argument("--reinforce", choices=("own-move", "light-change"), default=None,
-                     help="task 3: the light-avoiding RI reinforces the DA's own move (default) "
-                          "or the light change over 2 steps")
-    run.add_argument("--own-history", action="store_true",
-                     help="task 3: the no-RI vehicle starts from a DA trained on task 2 without RIs")
+    run.add_argument(
+        "--save-da",
+        default=None,
+        metavar="FILE",
+        help="save the trained DAs to FILE (tasks 1, 2: the RIDA vehicle's; 3: RIDA's after task 3; "
+        "4: the perceptrons after training)",
+    )
+    run.add_argument(
+        "--load-da",
+        default=None,
+        metavar="FILE",
+        help="start the DAs from FILE (tasks 1-3; task 3 then skips its task-2 training)",
+    )
+    run.add_argument(
+        "--load-teacher",
+        default=None,
+        metavar="FILE",
+        help="task4: the instructor is the task-1 DA in FILE (saved by ridax run task1 --save-da) "
+        "instead of one trained 500 steps on task 1 in the run",
+    )
+    run.add_argument(
+        "--jog",
+        choices=("nudge", "replace"),
+        default=None,
+        help="tasks 2, 3: the light RI nudges the DA's action one heading unit (default) "
+        "or replaces it with a quarter turn",
+    )
+    run.add_argument(
+        "--reinforce",
+        choices=("own-move", "light-change"),
+        default=None,
+        help="task 3: the light-avoiding RI reinforces the DA's own move (default) or the light change over 2 steps",
+    )
+    run.add_argument(
+        "--own-history",
+        action="store_true",
+        help="task 3: the no-RI vehicle starts from a DA trained on task 2 without RIs",
+    )
     cmp = sub.add_parser(
-        "compare", help="compare the learning speed of two or more tasks or sweep grid points",
+        "compare",
+        help="compare the learning speed of two or more tasks or sweep grid points",
         description="Compare the learning speed of two or more variants: the named tasks, run over "
-                    "--seeds seeds for --steps steps, or every grid point of --sweeps directories. "
-                    "For total collisions, the area under the collision curve and the steps to the "
-                    "first collision-free window: means with 95%% CIs, bootstrap CIs of the mean and "
-                    "the IQM, and against the baseline the probability of improvement, Mann-Whitney U, "
-                    "Welch's t, Cohen's d and the seeds needed for 80%% power.",
+        "--seeds seeds for --steps steps, or every grid point of --sweeps directories. "
+        "For total collisions, the area under the collision curve and the steps to the "
+        "first collision-free window: means with 95%% CIs, bootstrap CIs of the mean and "
+        "the IQM, and against the baseline the probability of improvement, Mann-Whitney U, "
+        "Welch's t, Cohen's d and the seeds needed for 80%% power.",
     )
     cmp.add_argument("tasks", nargs="*", metavar="TASK", help="task names (e.g. task1 task1-no-ri task0)")
-    cmp.add_argument("--sweeps", nargs="+", metavar="DIR", default=None,
-                     help="sweep directories to compare instead of tasks; each grid point is a variant")
+    cmp.add_argument(
+        "--sweeps",
+        nargs="+",
+        metavar="DIR",
+        default=None,
+        help="sweep directories to compare instead of tasks; each grid point is a variant",
+    )
     cmp.add_argument("--seeds", type=int, default=256, help="number of seeds (0..N-1), at least 2, default 256")
     cmp.add_argument("--steps", type=int, default=100, help="time steps per vehicle, default 100")
     cmp.add_argument("--reps", type=int, default=1000, help="bootstrap resamples, default 1000")
     cmp.add_argument("--seed", type=int, default=0, help="seed of the bootstrap resamples, default 0")
-    cmp.add_argument("--window-bins", type=int, default=3,
-                     help="bins in the collision-free window of the criterion, default 3 (30 steps)")
+    cmp.add_argument(
+        "--window-bins",
+        type=int,
+        default=3,
+        help="bins in the collision-free window of the criterion, default 3 (30 steps)",
+    )
     cmp.add_argument("--baseline", default=None, help="the variant the others are compared with (default: the first)")
-    cmp.add_argument("--out", default=None,
-                     help="directory for report.md, results.csv, results.json and learning_curves.png")
+    cmp.add_argument(
+        "--out", default=None, help="directory for report.md, results.csv, results.json and learning_curves.png"
+    )
     _add_sweep_parser(sub)
     return parser
 
 
 def _add_sweep_parser(sub) -> None:
     swp = sub.add_parser(
-        "sweep", help="run a task over many seeds x a grid of hyperparameters into a resumable directory",
+        "sweep",
+        help="run a task over many seeds x a grid of hyperparameters into a resumable directory",
         description="Run a task over --seeds seeds x the cartesian product of the --grid values, in "
-                    "chunks (each one call of one compiled program; the whole sweep compiles once), "
-                    "sharded over the local devices, storing every chunk atomically with a checksum in "
-                    "--out. Rerunning the same command after a crash or Ctrl-C resumes from the stored "
-                    "chunks with identical results; a different config in the same directory is refused. "
-                    "Bad input is one line on stderr and exit status 2, before anything is compiled or "
-                    "written.",
+        "chunks (each one call of one compiled program; the whole sweep compiles once), "
+        "sharded over the local devices, storing every chunk atomically with a checksum in "
+        "--out. Rerunning the same command after a crash or Ctrl-C resumes from the stored "
+        "chunks with identical results; a different config in the same directory is refused. "
+        "Bad input is one line on stderr and exit status 2, before anything is compiled or "
+        "written.",
         epilog="example: ridax sweep task1 --seeds 100000 --steps 1000 --grid learner.action_rate=0.3,0.5 "
-               "--grid collision.sustain=1,3 --out runs/lr_sustain. Hyperparameters of task1: "
-               "learner.{feature_rate,action_rate,feature_trace,action_trace,discount,critic_rate,"
-               "feature_noise,action_noise}, collision.{sustain,reinforcement}, collision_reinforcement "
-               "(ridax.sweep.param_names(config) lists any vehicle's). Multi-host (GPU cluster, TPU pod): "
-               "run the same command on every host with --distributed (or --coordinator/--num-processes/"
-               "--process-id) and --out on a shared filesystem (this needs `import ridax` not to start the XLA "
-               "backend; where it does, the command says so: use jax.distributed.initialize() and then "
-               "ridax.sweep(...) from Python, README 'On a GPU cluster or a TPU pod').",
+        "--grid collision.sustain=1,3 --out runs/lr_sustain. Hyperparameters of task1: "
+        "learner.{feature_rate,action_rate,feature_trace,action_trace,discount,critic_rate,"
+        "feature_noise,action_noise}, collision.{sustain,reinforcement}, collision_reinforcement "
+        "(ridax.sweep.param_names(config) lists any vehicle's). Multi-host (GPU cluster, TPU pod): "
+        "run the same command on every host with --distributed (or --coordinator/--num-processes/"
+        "--process-id) and --out on a shared filesystem (this needs `import ridax` not to start the XLA "
+        "backend; where it does, the command says so: use jax.distributed.initialize() and then "
+        "ridax.sweep(...) from Python, README 'On a GPU cluster or a TPU pod').",
     )
     swp.add_argument("task", help="a task name (ridax.tasks.REGISTRY: task0, task1, task1-no-ri, ...)")
     swp.add_argument("--seeds", required=True, help="number of seeds (0..N-1)")
     swp.add_argument("--steps", required=True, help="time steps per vehicle")
-    swp.add_argument("--grid", action="append", default=[], metavar="NAME=V1,V2,...",
-                     help="a hyperparameter and its values (repeat for a cartesian product)")
+    swp.add_argument(
+        "--grid",
+        action="append",
+        default=[],
+        metavar="NAME=V1,V2,...",
+        help="a hyperparameter and its values (repeat for a cartesian product)",
+    )
     swp.add_argument("--out", required=True, help="the sweep directory (created, or resumed)")
-    swp.add_argument("--chunk-seeds", default=None, help="seeds per chunk (default: from the sizes, or the stored chunking)")
+    swp.add_argument(
+        "--chunk-seeds", default=None, help="seeds per chunk (default: from the sizes, or the stored chunking)"
+    )
     swp.add_argument("--devices", default=None, help="shard over the first N local devices (default: all)")
     swp.add_argument("--no-progress", action="store_true", help="no progress bar")
-    swp.add_argument("--repair", action="store_true",
-                     help="delete corrupted chunk files and recompute them (default: refuse, changing nothing)")
-    swp.add_argument("--distributed", action="store_true",
-                     help="call jax.distributed.initialize() first (cluster auto-detection: SLURM, TPU pods, ...)")
-    swp.add_argument("--coordinator", default=None, metavar="HOST:PORT",
-                     help="jax.distributed coordinator address (with --num-processes and --process-id)")
+    swp.add_argument(
+        "--repair",
+        action="store_true",
+        help="delete corrupted chunk files and recompute them (default: refuse, changing nothing)",
+    )
+    swp.add_argument(
+        "--distributed",
+        action="store_true",
+        help="call jax.distributed.initialize() first (cluster auto-detection: SLURM, TPU pods, ...)",
+    )
+    swp.add_argument(
+        "--coordinator",
+        default=None,
+        metavar="HOST:PORT",
+        help="jax.distributed coordinator address (with --num-processes and --process-id)",
+    )
     swp.add_argument("--num-processes", default=None, help="jax.distributed: number of processes")
     swp.add_argument("--process-id", default=None, help="jax.distributed: this process's index")
 
@@ -147,8 +214,9 @@ def _variant_configs(args):
     configs = []
     for label, name in entry.no_ri_variants if args.no_ri else entry.variants:
         variant = tasks.task(name)
-        configs.append((label, variant.config(arena=arena, sustain=args.sustain),
-                        variant.thesis_values.get("collisions_per_100")))
+        configs.append(
+            (label, variant.config(arena=arena, sustain=args.sustain), variant.thesis_values.get("collisions_per_100"))
+        )
     return configs
 
 
@@ -158,8 +226,9 @@ def _summary(result, steps: int) -> dict:
 
     finite = np.asarray(result.finite)
     if finite.sum() < 2:
-        raise UsageError(f"{int((~finite).sum())} of {finite.size} seeds' DAs went non-finite (NaN or inf); "
-                         "nothing to report")
+        raise UsageError(
+            f"{int((~finite).sum())} of {finite.size} seeds' DAs went non-finite (NaN or inf); nothing to report"
+        )
     collisions = np.asarray(result.collisions)[finite]
     third = max(steps // 3, 1)
     per_100 = collisions.sum(1) * 100.0 / steps
@@ -167,7 +236,7 @@ def _summary(result, steps: int) -> dict:
     return {
         "collisions_per_100": stat(per_100),
         "first_third": stat(collisions[:, :third].sum(1)),
-        "last_third": stat(collisions[:, steps - third:].sum(1)),
+        "last_third": stat(collisions[:, steps - third :].sum(1)),
         "collisions_per_10_mean": np.asarray(result.collisions_per_bin)[finite].mean(0).round(3).tolist(),
         "nonfinite_seeds": int((~finite).sum()),
     }
@@ -186,8 +255,12 @@ def _write_outputs(out: Path, args, runs, summaries):
     import jax
 
     record = {
-        "task": args.task, "no_ri": args.no_ri, "seeds": args.seeds, "steps": args.steps,
-        "arena": runs[0][1].arena.name, "sustain": args.sustain,
+        "task": args.task,
+        "no_ri": args.no_ri,
+        "seeds": args.seeds,
+        "steps": args.steps,
+        "arena": runs[0][1].arena.name,
+        "sustain": args.sustain,
         "versions": {"ridax": ridax.__version__, "jax": jax.__version__},
         "variants": summaries,
     }
@@ -203,15 +276,21 @@ def _write_vehicle(out: Path, label: str, arena, result) -> None:
     """LABEL.npz (every per-seed array of the result) and a GIF of its first seed."""
     from ridax import _io, playback
 
-    arrays = {field: np.asarray(value) for field, value in vars(result).items()
-              if field != "final" and value is not None}
+    arrays = {
+        field: np.asarray(value) for field, value in vars(result).items() if field != "final" and value is not None
+    }
     _io.atomic_write(out / f"{label}.npz", lambda f: np.savez_compressed(f, **arrays))
     if "poses" in arrays:
         steps = int((arrays["winner"][0] >= 0).sum())  # a legs protocol's vehicle stops after its last leg (-1)
         poses = arrays["poses"][0, : steps + 1].astype(np.int64)
         playback.save_gif(
-            out / f"{label}_seed{int(arrays['seeds'][0])}.gif", arena.walls, poses[:, 0], poses[:, 1],
-            poses[:, 2], collided=arrays["collisions"][0, :steps], winner=arrays["winner"][0, :steps],
+            out / f"{label}_seed{int(arrays['seeds'][0])}.gif",
+            arena.walls,
+            poses[:, 0],
+            poses[:, 1],
+            poses[:, 2],
+            collided=arrays["collisions"][0, :steps],
+            winner=arrays["winner"][0, :steps],
             light=arena.light,
         )
 
@@ -271,8 +350,10 @@ def cmd_light_task(args) -> int:
         if args.task == "task4":
             raise UsageError("--load-da: task4 trains its own instructor and apprentice")
         if args.own_history:
-            raise UsageError("--load-da: a checkpoint holds one set of task-2 DAs; it cannot give each "
-                             "vehicle its own history (--own-history)")
+            raise UsageError(
+                "--load-da: a checkpoint holds one set of task-2 DAs; it cannot give each "
+                "vehicle its own history (--own-history)"
+            )
         path = args.load_da
         load = lambda config: reports.load_da(path, config, seeds)[0]  # noqa: E731
         loaded_history = reports.load_da(path, reports.REPORTS_CONFIG[args.task](arena), seeds)[1].get("history", [])
@@ -299,12 +380,19 @@ def cmd_light_task(args) -> int:
         header += f"; DAs from {args.load_da} ({reports.describe_history(loaded_history)})"
     if args.load_teacher:
         header += f"; instructor from {args.load_teacher} ({reports.describe_history(teacher_history)})"
-    lines, summary, results = reports.REPORTS[tasks_lib.task(args.task).report](seeds, arena, load, progress=_progress(header),
-                                                         **kwargs, **report_kwargs)
+    lines, summary, results = reports.REPORTS[tasks_lib.task(args.task).report](
+        seeds, arena, load, progress=_progress(header), **kwargs, **report_kwargs
+    )
     print("\n".join(lines))
-    summary["run"] = {"task": args.task, "seeds": args.seeds, "arena": arena.name, "load_da": args.load_da,
-                      "load_teacher": args.load_teacher,
-                      "versions": _versions(), **kwargs}
+    summary["run"] = {
+        "task": args.task,
+        "seeds": args.seeds,
+        "arena": arena.name,
+        "load_da": args.load_da,
+        "load_teacher": args.load_teacher,
+        "versions": _versions(),
+        **kwargs,
+    }
     if args.save_da:
         config = reports.REPORTS_CONFIG[args.task](arena)
         first_label = next(iter(results))
@@ -321,8 +409,10 @@ def cmd_light_task(args) -> int:
                 _write_vehicle(stage, label, arena, result)
             for name, (curves, ylabel, title) in reports.figures(args.task, results).items():
                 plot_learning_curves(curves, stage / name, ylabel=ylabel, title=f"{title}, {len(seeds)} seeds")
-        print(f"wrote {out}/summary.json, per-seed arrays (.npz), GIFs and "
-              f"{', '.join(reports.figures(args.task, results))}")
+        print(
+            f"wrote {out}/summary.json, per-seed arrays (.npz), GIFs and "
+            f"{', '.join(reports.figures(args.task, results))}"
+        )
     return 0
 
 
@@ -338,13 +428,16 @@ def cmd_run(args) -> int:
     import ridax
     from ridax import tasks as tasks_lib
 
-    for flag, value, allowed in (("--jog", args.jog, ("task2", "task3")), ("--reinforce", args.reinforce, ("task3",)),
-                                 ("--own-history", args.own_history or None, ("task3",)),
-                                 ("--leg-steps", args.leg_steps, ("task2",)),
-                                 ("--performance-steps", args.performance_steps, ("task4",)),
-                                 ("--load-teacher", args.load_teacher, ("task4",)),
-                                 ("--sustain", args.sustain, ("task0", "task1")),
-                                 ("--no-ri", args.no_ri or None, ("task0", "task1"))):
+    for flag, value, allowed in (
+        ("--jog", args.jog, ("task2", "task3")),
+        ("--reinforce", args.reinforce, ("task3",)),
+        ("--own-history", args.own_history or None, ("task3",)),
+        ("--leg-steps", args.leg_steps, ("task2",)),
+        ("--performance-steps", args.performance_steps, ("task4",)),
+        ("--load-teacher", args.load_teacher, ("task4",)),
+        ("--sustain", args.sustain, ("task0", "task1")),
+        ("--no-ri", args.no_ri or None, ("task0", "task1")),
+    ):
         if value is not None and args.task not in allowed:
             raise UsageError(f"{flag}: only for {' and '.join(allowed)}, not {args.task}")
     if args.seeds < 1:
@@ -356,8 +449,10 @@ def cmd_run(args) -> int:
     if args.task == "task2" and args.leg_steps is not None and args.leg_steps < 1:
         raise UsageError(f"--leg-steps: must be at least 1, got {args.leg_steps}")
     if args.steps is None:
-        args.steps = {"task2": len(tasks_lib.TABLE_7_1_STARTS) * (args.leg_steps or tasks_lib.LEG_STEPS),
-                      "task4": tasks_lib.TASK4_TRAINING_STEPS + tasks_lib.TASK4_PERFORMANCE_STEPS}.get(args.task, 100)
+        args.steps = {
+            "task2": len(tasks_lib.TABLE_7_1_STARTS) * (args.leg_steps or tasks_lib.LEG_STEPS),
+            "task4": tasks_lib.TASK4_TRAINING_STEPS + tasks_lib.TASK4_PERFORMANCE_STEPS,
+        }.get(args.task, 100)
     if args.steps < 1:
         raise UsageError(f"--steps: must be at least 1, got {args.steps}")
     if args.task == "task4":
@@ -365,8 +460,10 @@ def cmd_run(args) -> int:
         if performance < 1:
             raise UsageError(f"--performance-steps: must be at least 1, got {performance}")
         if performance >= args.steps:
-            raise UsageError(f"--performance-steps: the performance phase ({performance} steps) must be shorter "
-                             f"than the run (--steps {args.steps}), which starts with the training phase")
+            raise UsageError(
+                f"--performance-steps: the performance phase ({performance} steps) must be shorter "
+                f"than the run (--steps {args.steps}), which starts with the training phase"
+            )
         args.performance_steps = performance
     if tasks_lib.task(args.task).report is not None:
         return cmd_light_task(args)
@@ -395,8 +492,10 @@ def cmd_run(args) -> int:
         summary["thesis_collisions_per_100"] = thesis
         summaries[label] = summary
         runs.append((label, config, result))
-        print(f"{label:<9} {_fmt(summary['collisions_per_100']):<28} {_fmt(summary['first_third']):<26} "
-              f"{_fmt(summary['last_third']):<26} {thesis if thesis is not None else '-'}")
+        print(
+            f"{label:<9} {_fmt(summary['collisions_per_100']):<28} {_fmt(summary['first_third']):<26} "
+            f"{_fmt(summary['last_third']):<26} {thesis if thesis is not None else '-'}"
+        )
         if summary["nonfinite_seeds"]:
             print(f"{'':<9} ({summary['nonfinite_seeds']} of {args.seeds} seeds' DAs went non-finite and are left out)")
     if args.save_da:
@@ -446,8 +545,15 @@ def cmd_compare(args) -> int:
         print(f"ridax compare: running {', '.join(args.tasks)}: {args.seeds} seeds x {args.steps} steps", flush=True)
         variants = compare_lib.variants_from_run(args.tasks, args.seeds, args.steps)
         source = "runs"
-    report = compare_lib.compare_variants(variants, out_dir=out, bin_steps=bin_steps, window_bins=args.window_bins,
-                                          reps=args.reps, seed=args.seed, baseline=args.baseline)
+    report = compare_lib.compare_variants(
+        variants,
+        out_dir=out,
+        bin_steps=bin_steps,
+        window_bins=args.window_bins,
+        reps=args.reps,
+        seed=args.seed,
+        baseline=args.baseline,
+    )
     print(compare_lib.format_table(report))
     if out is not None:
         print(f"wrote {out}/report.md, results.csv, results.json and learning_curves.png ({source})")
@@ -505,20 +611,33 @@ def cmd_sweep(args) -> int:
         from jax._src import xla_bridge
 
         if xla_bridge.backends_are_initialized():
-            raise UsageError("--distributed: the XLA backend was started while importing ridax, and "
-                             "jax.distributed.initialize() must come first; call jax.distributed.initialize() "
-                             "and then ridax.sweep(...) from Python (README, 'On a GPU cluster or a TPU pod')")
+            raise UsageError(
+                "--distributed: the XLA backend was started while importing ridax, and "
+                "jax.distributed.initialize() must come first; call jax.distributed.initialize() "
+                "and then ridax.sweep(...) from Python (README, 'On a GPU cluster or a TPU pod')"
+            )
         jax.distributed.initialize(**kwargs)
     try:
-        result = sweep_lib.sweep(args.task, seeds, steps, grid=grid, out=args.out, chunk_seeds=chunk_seeds,
-                                 progress=not args.no_progress, devices=devices, repair=args.repair)
+        result = sweep_lib.sweep(
+            args.task,
+            seeds,
+            steps,
+            grid=grid,
+            out=args.out,
+            chunk_seeds=chunk_seeds,
+            progress=not args.no_progress,
+            devices=devices,
+            repair=args.repair,
+        )
     except (KeyboardInterrupt, ValueError) as error:
         # An interrupt inside a file write can surface as the writer's ValueError ("I/O
         # operation on closed file") with the KeyboardInterrupt as its context.
         if isinstance(error, ValueError) and not isinstance(error.__context__, KeyboardInterrupt):
             raise
-        print(f"ridax sweep: interrupted; the chunks stored in {args.out} are kept: rerun the same command to "
-              f"resume", file=sys.stderr)
+        print(
+            f"ridax sweep: interrupted; the chunks stored in {args.out} are kept: rerun the same command to resume",
+            file=sys.stderr,
+        )
         return 130
     import jax
 
@@ -527,10 +646,15 @@ def cmd_sweep(args) -> int:
     from ridax.stats import mean_ci
 
     totals = result.totals()
-    finite = result.load(["nonfinite_at"])["nonfinite_at"] < 0 if "nonfinite_at" in result.fields else (
-        np.ones(totals.shape, bool))
-    print(f"ridax sweep {args.task}: {seeds} seeds x {steps} steps x {len(result.points)} grid point(s) "
-          f"in {result.directory}")
+    finite = (
+        result.load(["nonfinite_at"])["nonfinite_at"] < 0
+        if "nonfinite_at" in result.fields
+        else (np.ones(totals.shape, bool))
+    )
+    print(
+        f"ridax sweep {args.task}: {seeds} seeds x {steps} steps x {len(result.points)} grid point(s) "
+        f"in {result.directory}"
+    )
     print(f"{'grid point':<48} collisions/100 steps [95% CI]   non-finite DAs (left out)")
     for point, total, ok in zip(result.points, totals, finite):
         label = ", ".join(f"{k}={v}" for k, v in point.items()) or "(defaults)"

@@ -36,8 +36,15 @@ from ridax import _validate, stats
 from ridax.stats import format_ci
 from ridax._io import atomic_write
 
-__all__ = ["MEASURES", "compare_variants", "format_table", "write_outputs", "variants_from_run",
-           "variants_from_sweeps", "sweeps_bin_steps"]
+__all__ = [
+    "MEASURES",
+    "compare_variants",
+    "format_table",
+    "write_outputs",
+    "variants_from_run",
+    "variants_from_sweeps",
+    "sweeps_bin_steps",
+]
 
 #: The learning-speed measures, in report order: key -> short name.
 MEASURES = {
@@ -50,12 +57,36 @@ VERSION = 1
 FILES = ("report.md", "results.csv", "results.json", "learning_curves.png")
 
 _CSV_FIELDS = [
-    "kind", "measure", "variant", "baseline", "n", "mean", "mean_ci_lo", "mean_ci_hi",
-    "mean_boot_lo", "mean_boot_hi", "iqm", "iqm_boot_lo", "iqm_boot_hi", "median", "std",
-    "mean_difference", "mean_difference_lo", "mean_difference_hi",
-    "probability_of_improvement", "poi_lo", "poi_hi",
-    "mann_whitney_U", "mann_whitney_p", "rank_biserial",
-    "welch_t", "welch_df", "welch_p", "cohen_d", "hedges_g", "seeds_for_power_80",
+    "kind",
+    "measure",
+    "variant",
+    "baseline",
+    "n",
+    "mean",
+    "mean_ci_lo",
+    "mean_ci_hi",
+    "mean_boot_lo",
+    "mean_boot_hi",
+    "iqm",
+    "iqm_boot_lo",
+    "iqm_boot_hi",
+    "median",
+    "std",
+    "mean_difference",
+    "mean_difference_lo",
+    "mean_difference_hi",
+    "probability_of_improvement",
+    "poi_lo",
+    "poi_hi",
+    "mann_whitney_U",
+    "mann_whitney_p",
+    "rank_biserial",
+    "welch_t",
+    "welch_df",
+    "welch_p",
+    "cohen_d",
+    "hedges_g",
+    "seeds_for_power_80",
 ]
 
 
@@ -74,8 +105,10 @@ def _check_variants(variants) -> dict[str, np.ndarray]:
     if not isinstance(variants, dict):
         raise ValueError(f"variants: expected a dict of label -> [seeds, bins] array, got {type(variants).__name__}")
     if len(variants) < 2:
-        raise ValueError(f"variants: need at least two variants to compare, got {len(variants)}"
-                         + (f" ({', '.join(map(str, variants))})" if variants else ""))
+        raise ValueError(
+            f"variants: need at least two variants to compare, got {len(variants)}"
+            + (f" ({', '.join(map(str, variants))})" if variants else "")
+        )
     out, bins = {}, None
     for label, arr in variants.items():
         if not isinstance(label, str) or not label:
@@ -88,13 +121,19 @@ def _check_variants(variants) -> dict[str, np.ndarray]:
             raise ValueError(f"variant {label!r}: expected collisions per bin [seeds, bins], got shape {a.shape}")
         if a.shape[0] < 2:
             raise ValueError(f"variant {label!r}: needs at least 2 seeds, got {a.shape[0]}")
-        if not (np.issubdtype(a.dtype, np.integer) or np.issubdtype(a.dtype, np.floating)) \
-                or not np.all(np.isfinite(a)) or np.any(a < 0) or np.any(a != np.round(a)):
+        if (
+            not (np.issubdtype(a.dtype, np.integer) or np.issubdtype(a.dtype, np.floating))
+            or not np.all(np.isfinite(a))
+            or np.any(a < 0)
+            or np.any(a != np.round(a))
+        ):
             raise ValueError(f"variant {label!r}: collisions per bin must be non-negative whole numbers")
         if bins is not None and a.shape[1] != bins:
             first = next(iter(out))
-            raise ValueError(f"variant {label!r} has {a.shape[1]} bins but {first!r} has {bins}; "
-                             "variants must cover the same number of steps")
+            raise ValueError(
+                f"variant {label!r} has {a.shape[1]} bins but {first!r} has {bins}; "
+                "variants must cover the same number of steps"
+            )
         bins = a.shape[1]
         out[label] = a.astype(np.int64)
     return out
@@ -134,17 +173,29 @@ def _summary(a: np.ndarray, reps: int, seed: int, label: str, m: int) -> dict:
     _, blo, bhi = stats.bootstrap_ci(a, np.mean, reps=reps, seed=s_mean)
     q, qlo, qhi = stats.bootstrap_ci(a, stats.iqm, reps=reps, seed=s_iqm)
     return {
-        "n": int(a.size), "mean": float(mean), "mean_ci": [float(lo), float(hi)],
-        "mean_boot_ci": [blo, bhi], "iqm": q, "iqm_boot_ci": [qlo, qhi],
-        "median": float(np.median(a)), "std": float(np.std(a, ddof=1)),
+        "n": int(a.size),
+        "mean": float(mean),
+        "mean_ci": [float(lo), float(hi)],
+        "mean_boot_ci": [blo, bhi],
+        "iqm": q,
+        "iqm_boot_ci": [qlo, qhi],
+        "median": float(np.median(a)),
+        "std": float(np.std(a, ddof=1)),
         "boot_seeds": {"mean": s_mean, "iqm": s_iqm},
     }
 
 
 # ---------------------------------------------------------------------------- the comparison
-def compare_variants(variants: dict, out_dir=None, bin_steps: int = 10, window_bins: int = 3,
-                     reps: int = 1000, seed: int = 0, baseline: str | None = None, nonfinite: dict | None = None
-                     ) -> dict:
+def compare_variants(
+    variants: dict,
+    out_dir=None,
+    bin_steps: int = 10,
+    window_bins: int = 3,
+    reps: int = 1000,
+    seed: int = 0,
+    baseline: str | None = None,
+    nonfinite: dict | None = None,
+) -> dict:
     """Compare the learning speed of two or more variants.
 
     Args:
@@ -196,14 +247,21 @@ def compare_variants(variants: dict, out_dir=None, bin_steps: int = 10, window_b
         raise ValueError(f"baseline: {baseline!r} is not one of the variants ({', '.join(labels)})")
     bins = next(iter(data.values())).shape[1]
 
-    measures = {label: stats.learning_curve_measures(a, window_bins, bin_steps=bin_steps)
-                for label, a in data.items()}
+    measures = {label: stats.learning_curve_measures(a, window_bins, bin_steps=bin_steps) for label, a in data.items()}
     report = {
-        "format": FORMAT, "version": VERSION,
+        "format": FORMAT,
+        "version": VERSION,
         "settings": {
-            "bin_steps": bin_steps, "window_bins": window_bins, "criterion_steps": window_bins * bin_steps,
-            "bins": bins, "steps": bins * bin_steps, "reps": reps, "seed": seed, "baseline": baseline,
-            "confidence": 0.95, "lower_is_better": True,
+            "bin_steps": bin_steps,
+            "window_bins": window_bins,
+            "criterion_steps": window_bins * bin_steps,
+            "bins": bins,
+            "steps": bins * bin_steps,
+            "reps": reps,
+            "seed": seed,
+            "baseline": baseline,
+            "confidence": 0.95,
+            "lower_is_better": True,
         },
         "variants": {},
         "measures": {},
@@ -211,7 +269,8 @@ def compare_variants(variants: dict, out_dir=None, bin_steps: int = 10, window_b
     for label, a in data.items():
         mean, lo, hi = stats.mean_ci(a.astype(np.float64), axis=0)
         report["variants"][label] = {
-            "seeds": int(a.shape[0]), "bins": int(a.shape[1]),
+            "seeds": int(a.shape[0]),
+            "bins": int(a.shape[1]),
             "curve": {"mean": mean.tolist(), "lo": lo.tolist(), "hi": hi.tolist()},
             "reached_criterion": float(np.mean(measures[label]["steps_to_criterion"] < bins * bin_steps)),
             "nonfinite_seeds": int(nonfinite.get(label, 0)),
@@ -220,7 +279,7 @@ def compare_variants(variants: dict, out_dir=None, bin_steps: int = 10, window_b
         "total": "collisions over the whole run",
         "auc": "area under the collisions-per-bin curve (trapezoid rule, one unit per bin)",
         "steps_to_criterion": f"steps until the first {window_bins * bin_steps}-step window without a "
-                              f"collision ({bins * bin_steps} if never reached)",
+        f"collision ({bins * bin_steps} if never reached)",
     }
     for m, key in enumerate(MEASURES):
         entry = {"name": MEASURES[key], "description": descriptions[key], "variants": {}, "vs_baseline": {}}
@@ -270,22 +329,43 @@ def _seeds(n) -> str:
 def _rows(report: dict, key: str, full: bool = True) -> tuple[list[str], list[list[str]]]:
     """Header and rows of one measure's table; ``full=False`` drops the wider columns."""
     entry, base = report["measures"][key], report["settings"]["baseline"]
-    head = ["variant", "n", "mean [t 95% CI]", "mean [boot CI]", "IQM [boot CI]", "median",
-            f"P(better than {base}) [CI]", "mean - base [boot CI]", "MW p", "Welch p", "Cohen d",
-            "seeds@80%"]
+    head = [
+        "variant",
+        "n",
+        "mean [t 95% CI]",
+        "mean [boot CI]",
+        "IQM [boot CI]",
+        "median",
+        f"P(better than {base}) [CI]",
+        "mean - base [boot CI]",
+        "MW p",
+        "Welch p",
+        "Cohen d",
+        "seeds@80%",
+    ]
     rows = []
     for label, s in entry["variants"].items():
-        row = [label, str(s["n"]), _ci(s["mean"], s["mean_ci"]),
-               f"[{_f(s['mean_boot_ci'][0])}, {_f(s['mean_boot_ci'][1])}]",
-               _ci(s["iqm"], s["iqm_boot_ci"]), _f(s["median"], 1)]
+        row = [
+            label,
+            str(s["n"]),
+            _ci(s["mean"], s["mean_ci"]),
+            f"[{_f(s['mean_boot_ci'][0])}, {_f(s['mean_boot_ci'][1])}]",
+            _ci(s["iqm"], s["iqm_boot_ci"]),
+            _f(s["median"], 1),
+        ]
         pair = entry["vs_baseline"].get(label)
         if pair is None:
             row += ["(baseline)", "", "", "", "", ""]
         else:
             poi, md = pair["probability_of_improvement"], pair["mean_difference"]
-            row += [_ci(poi["point"], (poi["lo"], poi["hi"]), 3), _ci(md["point"], (md["lo"], md["hi"])),
-                    _p(pair["mann_whitney"]["p_value"]), _p(pair["welch"]["p_value"]),
-                    _f(pair["welch"]["cohen_d"]), _seeds(pair["seeds_for_power_80"])]
+            row += [
+                _ci(poi["point"], (poi["lo"], poi["hi"]), 3),
+                _ci(md["point"], (md["lo"], md["hi"])),
+                _p(pair["mann_whitney"]["p_value"]),
+                _p(pair["welch"]["p_value"]),
+                _f(pair["welch"]["cohen_d"]),
+                _seeds(pair["seeds_for_power_80"]),
+            ]
         rows.append(row)
     if not full:
         keep = [0, 1, 2, 4, 6, 8, 9, 10, 11]
@@ -296,9 +376,11 @@ def _rows(report: dict, key: str, full: bool = True) -> tuple[list[str], list[li
 def format_table(report: dict) -> str:
     """The report as plain-text tables, one per measure, for the terminal."""
     st = report["settings"]
-    lines = [f"compare: {len(report['variants'])} variants, {st['steps']} steps ({st['bins']} bins of "
-             f"{st['bin_steps']}), baseline {st['baseline']!r}, {st['reps']} bootstrap resamples; "
-             "lower is better; 95% CIs"]
+    lines = [
+        f"compare: {len(report['variants'])} variants, {st['steps']} steps ({st['bins']} bins of "
+        f"{st['bin_steps']}), baseline {st['baseline']!r}, {st['reps']} bootstrap resamples; "
+        "lower is better; 95% CIs"
+    ]
     for key, entry in report["measures"].items():
         head, rows = _rows(report, key, full=False)
         widths = [max(len(r[i]) for r in [head] + rows) for i in range(len(head))]
@@ -309,15 +391,18 @@ def format_table(report: dict) -> str:
     lines += ["", f"seeds reaching the criterion ({st['criterion_steps']} steps without a collision): {reached}"]
     dropped = {k: v.get("nonfinite_seeds", 0) for k, v in report["variants"].items()}
     if any(dropped.values()):
-        lines.append("left out, their DA went non-finite (NaN or inf): "
-                     + ", ".join(f"{k} {n} seeds" for k, n in dropped.items()))
+        lines.append(
+            "left out, their DA went non-finite (NaN or inf): "
+            + ", ".join(f"{k} {n} seeds" for k, n in dropped.items())
+        )
     return "\n".join(lines)
 
 
 def _markdown(report: dict, figure: str) -> str:
     st = report["settings"]
     out = [
-        "# ridax compare", "",
+        "# ridax compare",
+        "",
         f"{len(report['variants'])} variants, {st['steps']} steps in {st['bins']} bins of {st['bin_steps']} steps. "
         f"Baseline: `{st['baseline']}`. Lower is better for every measure. Intervals are 95 %: the "
         "Student-t interval of the mean, and percentile-bootstrap intervals "
@@ -326,16 +411,24 @@ def _markdown(report: dict, figure: str) -> str:
         "seed of the variant has a lower value than a seed of the baseline (ties count one half); "
         "*MW p*: two-sided Mann-Whitney U test; *Welch p*: Welch's t-test; *Cohen d* is positive when "
         "the variant's mean is higher; *seeds@80%*: seeds per group a two-sided t-test at alpha 0.05 "
-        "needs to detect the observed effect with 80 % power.", "",
-        "| variant | seeds | reached criterion |", "|---|---|---|",
+        "needs to detect the observed effect with 80 % power.",
+        "",
+        "| variant | seeds | reached criterion |",
+        "|---|---|---|",
     ]
     for label, v in report["variants"].items():
         out.append(f"| {label} | {v['seeds']} | {v['reached_criterion']:.1%} |")
     out += ["", f"![learning curves]({figure})", ""]
     for key, entry in report["measures"].items():
         head, rows = _rows(report, key)
-        out += [f"## {entry['name']}", "", entry["description"] + ".", "",
-                "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+        out += [
+            f"## {entry['name']}",
+            "",
+            entry["description"] + ".",
+            "",
+            "| " + " | ".join(head) + " |",
+            "|" + "---|" * len(head),
+        ]
         out += ["| " + " | ".join(c.replace("|", "\\|") for c in r) + " |" for r in rows]
         out.append("")
     return "\n".join(out)
@@ -348,20 +441,49 @@ def _csv(report: dict) -> str:
     base = report["settings"]["baseline"]
     for key, entry in report["measures"].items():
         for label, s in entry["variants"].items():
-            w.writerow({"kind": "variant", "measure": key, "variant": label, "n": s["n"], "mean": s["mean"],
-                        "mean_ci_lo": s["mean_ci"][0], "mean_ci_hi": s["mean_ci"][1],
-                        "mean_boot_lo": s["mean_boot_ci"][0], "mean_boot_hi": s["mean_boot_ci"][1],
-                        "iqm": s["iqm"], "iqm_boot_lo": s["iqm_boot_ci"][0], "iqm_boot_hi": s["iqm_boot_ci"][1],
-                        "median": s["median"], "std": s["std"]})
+            w.writerow(
+                {
+                    "kind": "variant",
+                    "measure": key,
+                    "variant": label,
+                    "n": s["n"],
+                    "mean": s["mean"],
+                    "mean_ci_lo": s["mean_ci"][0],
+                    "mean_ci_hi": s["mean_ci"][1],
+                    "mean_boot_lo": s["mean_boot_ci"][0],
+                    "mean_boot_hi": s["mean_boot_ci"][1],
+                    "iqm": s["iqm"],
+                    "iqm_boot_lo": s["iqm_boot_ci"][0],
+                    "iqm_boot_hi": s["iqm_boot_ci"][1],
+                    "median": s["median"],
+                    "std": s["std"],
+                }
+            )
         for label, p in entry["vs_baseline"].items():
             md, poi, mw, we = p["mean_difference"], p["probability_of_improvement"], p["mann_whitney"], p["welch"]
-            w.writerow({"kind": "pair", "measure": key, "variant": label, "baseline": base,
-                        "mean_difference": md["point"], "mean_difference_lo": md["lo"], "mean_difference_hi": md["hi"],
-                        "probability_of_improvement": poi["point"], "poi_lo": poi["lo"], "poi_hi": poi["hi"],
-                        "mann_whitney_U": mw["U"], "mann_whitney_p": mw["p_value"],
-                        "rank_biserial": mw["rank_biserial"], "welch_t": we["t"], "welch_df": we["df"],
-                        "welch_p": we["p_value"], "cohen_d": we["cohen_d"], "hedges_g": we["hedges_g"],
-                        "seeds_for_power_80": "" if p["seeds_for_power_80"] is None else p["seeds_for_power_80"]})
+            w.writerow(
+                {
+                    "kind": "pair",
+                    "measure": key,
+                    "variant": label,
+                    "baseline": base,
+                    "mean_difference": md["point"],
+                    "mean_difference_lo": md["lo"],
+                    "mean_difference_hi": md["hi"],
+                    "probability_of_improvement": poi["point"],
+                    "poi_lo": poi["lo"],
+                    "poi_hi": poi["hi"],
+                    "mann_whitney_U": mw["U"],
+                    "mann_whitney_p": mw["p_value"],
+                    "rank_biserial": mw["rank_biserial"],
+                    "welch_t": we["t"],
+                    "welch_df": we["df"],
+                    "welch_p": we["p_value"],
+                    "cohen_d": we["cohen_d"],
+                    "hedges_g": we["hedges_g"],
+                    "seeds_for_power_80": "" if p["seeds_for_power_80"] is None else p["seeds_for_power_80"],
+                }
+            )
     return buf.getvalue()
 
 
@@ -380,10 +502,15 @@ def write_outputs(report: dict, variants: dict, out_dir) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     from ridax.plots import plot_learning_curves
 
-    paths = [plot_learning_curves(
-        {k: np.asarray(v) for k, v in variants.items()}, out / "learning_curves.png",
-        ylabel=f"collisions per {st['bin_steps']} steps", bin_steps=st["bin_steps"],
-        title=f"collisions per {st['bin_steps']} steps, mean and 95% CI")]
+    paths = [
+        plot_learning_curves(
+            {k: np.asarray(v) for k, v in variants.items()},
+            out / "learning_curves.png",
+            ylabel=f"collisions per {st['bin_steps']} steps",
+            bin_steps=st["bin_steps"],
+            title=f"collisions per {st['bin_steps']} steps, mean and 95% CI",
+        )
+    ]
     for name in ("results.csv", "results.json", "report.md"):
         paths.append(atomic_write(out / name, lambda f, t=texts[name]: f.write(t.encode("utf-8"))))
     return paths
@@ -477,19 +604,25 @@ def variants_from_sweeps(dirs) -> dict[str, np.ndarray]:
     for d in dirs:
         result = open_sweep(d)
         counts = result.load(["collisions_per_bin"])["collisions_per_bin"]
-        finite = (result.load(["nonfinite_at"])["nonfinite_at"] < 0 if "nonfinite_at" in result.fields
-                  else np.ones(counts.shape[:2], bool))
+        finite = (
+            result.load(["nonfinite_at"])["nonfinite_at"] < 0
+            if "nonfinite_at" in result.fields
+            else np.ones(counts.shape[:2], bool)
+        )
         if counts.ndim != 3 or counts.shape[0] != len(result.points):
-            raise ValueError(f"sweep {d}: collisions_per_bin has shape {counts.shape}, expected "
-                             f"[{len(result.points)} grid points, seeds, bins]")
+            raise ValueError(
+                f"sweep {d}: collisions_per_bin has shape {counts.shape}, expected "
+                f"[{len(result.points)} grid points, seeds, bins]"
+            )
         task = result.task
         if not task:
             vehicle = result.record.get("vehicle")
             task = vehicle.get("name") if isinstance(vehicle, dict) else None
             task = task or Path(d).name
         for g, point in enumerate(result.points):
-            label = task if not point else task + "[" + ",".join(
-                f"{k}={_format_value(v)}" for k, v in point.items()) + "]"
+            label = (
+                task if not point else task + "[" + ",".join(f"{k}={_format_value(v)}" for k, v in point.items()) + "]"
+            )
             if label in out:
                 raise ValueError(f"sweep {d}: variant {label!r} appears twice (in an earlier sweep)")
             out.add(label, np.asarray(counts[g], dtype=np.int64), finite[g])

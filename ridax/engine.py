@@ -121,16 +121,23 @@ class VehicleConfig:
             if not self.arena.is_free(row, col):
                 raise ValueError(f"light: ({row}, {col}) is outside arena {self.arena.name!r} or inside a wall")
             object.__setattr__(self, "light", (row, col))
-        needs_light = "light" in self.da_inputs or self.protocol is not None or any(
-            getattr(r, "needs_light", False) for r in self.reflexes + self.shaping)
+        needs_light = (
+            "light" in self.da_inputs
+            or self.protocol is not None
+            or any(getattr(r, "needs_light", False) for r in self.reflexes + self.shaping)
+        )
         if needs_light and self.light_cell is None:
-            raise ValueError(f"light: this vehicle needs a light, and arena {self.arena.name!r} has no 'L' and no light was given")
+            raise ValueError(
+                f"light: this vehicle needs a light, and arena {self.arena.name!r} has no 'L' and no light was given"
+            )
         _validate.number("light_threshold", self.light_threshold, 0.0, 1e3, lo_open=True)
         _validate.number("light_decay", self.light_decay, 0.0, 1e3, lo_open=True)
         _validate.integer("near_within", self.near_within, lo=1)
         if self.protocol is not None:
             if not isinstance(self.protocol, Legs):
-                raise ValueError(f"protocol: expected None or a ridax.protocols.Legs, got {type(self.protocol).__name__}")
+                raise ValueError(
+                    f"protocol: expected None or a ridax.protocols.Legs, got {type(self.protocol).__name__}"
+                )
             object.__setattr__(self, "protocol", self.protocol.validated(self.arena))
         if not isinstance(self.pretrain, tuple):
             raise ValueError("pretrain: expected a tuple of (VehicleConfig, steps) pairs")
@@ -139,7 +146,10 @@ class VehicleConfig:
                 raise ValueError(f"pretrain[{i}]: expected a (VehicleConfig, steps) pair")
             _validate.integer(f"pretrain[{i}].steps", phase[1], lo=1)
             if phase[0].learner != self.learner or phase[0].n_inputs != self.n_inputs:
-                raise ValueError(f"pretrain[{i}]: its DA ({phase[0].learner}, {phase[0].n_inputs} inputs) differs from this vehicle's")
+                raise ValueError(
+                    f"pretrain[{i}]: its DA ({phase[0].learner}, {phase[0].n_inputs} inputs) differs from "
+                    "this vehicle's"
+                )
         if self.protocol is not None:
             object.__setattr__(self, "start", self.protocol.starts[0])
         if self.start is not None:
@@ -169,8 +179,16 @@ class VehicleConfig:
     @property
     def world(self) -> GridWorld:
         """The grid world this vehicle lives in."""
-        return _world(self.arena, self.start, self.light, self.light_threshold, self.light_decay, self.near_max,
-                      self.middle_max, self.near_within)
+        return _world(
+            self.arena,
+            self.start,
+            self.light,
+            self.light_threshold,
+            self.light_decay,
+            self.near_max,
+            self.middle_max,
+            self.near_within,
+        )
 
     @property
     def light_cell(self) -> tuple[int, int] | None:
@@ -325,12 +343,22 @@ def make_vehicle(config: VehicleConfig):
             learner_state = init_learner(config, seed, params.learner)
         pose = world.start_pose(rng.uniform(generator, seed, 0, rng.STREAM_START, (1,))[0])
         agent = core.init_state(
-            learner_state, [reflex_states[k] if reflex_states and k in reflex_states else r.init()
-                            for k, r in enumerate(reflexes)], jnp.int32(0))
+            learner_state,
+            [reflex_states[k] if reflex_states and k in reflex_states else r.init() for k, r in enumerate(reflexes)],
+            jnp.int32(0),
+        )
         return VehicleState(
-            seed=seed, t=jnp.int32(0), row=pose.row, col=pose.col, heading=pose.heading, learner=agent.learner,
-            reflexes=agent.reflexes, reinforcement=agent.reinforcement, teacher=agent.teacher,
-            shaping=tuple(r.init() for r in shaping), protocol=protocol.init() if protocol is not None else None,
+            seed=seed,
+            t=jnp.int32(0),
+            row=pose.row,
+            col=pose.col,
+            heading=pose.heading,
+            learner=agent.learner,
+            reflexes=agent.reflexes,
+            reinforcement=agent.reinforcement,
+            teacher=agent.teacher,
+            shaping=tuple(r.init() for r in shaping),
+            protocol=protocol.init() if protocol is not None else None,
             nonfinite_at=jnp.where(all_finite((learner_state, reflex_states)), -1, 0).astype(jnp.int32),
         )
 
@@ -342,12 +370,21 @@ def make_vehicle(config: VehicleConfig):
         pose = Pose(row=state.row, col=state.col, heading=state.heading)
         senses = world.sense(pose)
         probe = world.probe(pose)
-        agent = core.RidaState(learner=state.learner, reflexes=state.reflexes, reinforcement=state.reinforcement,
-                               teacher=state.teacher)
+        agent = core.RidaState(
+            learner=state.learner, reflexes=state.reflexes, reinforcement=state.reinforcement, teacher=state.teacher
+        )
         decision, agent = core.rida_step(
-            learner, reflexes, params.learner, params.reflexes, agent, world.inputs(senses, config.da_inputs), senses,
+            learner,
+            reflexes,
+            params.learner,
+            params.reflexes,
+            agent,
+            world.inputs(senses, config.da_inputs),
+            senses,
             rng.uniform(generator, state.seed, t1, rng.STREAM_LEARNER, (learner.n_noise,)),
-            noise(reflexes, state.seed, t1, rng.STREAM_REFLEX), probe)
+            noise(reflexes, state.seed, t1, rng.STREAM_REFLEX),
+            probe,
+        )
         action, winner = decision.action, decision.winner
         da_contact = probe(decision.da_action)["whiskers"].any()
         if reflexes:
@@ -360,8 +397,15 @@ def make_vehicle(config: VehicleConfig):
             tried_contact = da_contact
 
         # Reward shaping ("simple reinforcement", 7.5, 7.6) reinforces the DA's own move, never acts.
-        shaped, shaping_states = core.decide(shaping, params.shaping, state.shaping, senses, decision.da_action,
-                                             noise(shaping, state.seed, t1, rng.STREAM_SHAPING), probe)
+        shaped, shaping_states = core.decide(
+            shaping,
+            params.shaping,
+            state.shaping,
+            senses,
+            decision.da_action,
+            noise(shaping, state.seed, t1, rng.STREAM_SHAPING),
+            probe,
+        )
 
         # A DA whose state holds a NaN or inf stops the vehicle from the step it appears: it no
         # longer moves, and its steps count for no component (never as a good performer).
@@ -372,8 +416,9 @@ def make_vehicle(config: VehicleConfig):
         pose, blocked_move = world.move(pose, action, turn_if_blocked=winner > 0)
         pose = jax.tree.map(lambda new, old: jnp.where(healthy, new, old), pose, old_pose)
         collided = (blocked_move | tried_contact) & healthy
-        da_reinforcement = jnp.where(collided, params.collision_reinforcement,
-                                     jnp.where(shaped.winner > 0, shaped.reinforcement, 0.0))
+        da_reinforcement = jnp.where(
+            collided, params.collision_reinforcement, jnp.where(shaped.winner > 0, shaped.reinforcement, 0.0)
+        )
         agent = core.reinforce(agent, decision, da_reinforcement)
         protocol_state = state.protocol
         if protocol is not None:
@@ -382,22 +427,36 @@ def make_vehicle(config: VehicleConfig):
             pose = jax.tree.map(lambda new, old: jnp.where(healthy, new, old), moved, pose)
 
         new_state = VehicleState(
-            seed=state.seed, t=t1, row=pose.row, col=pose.col, heading=pose.heading, learner=agent.learner,
-            reflexes=agent.reflexes, reinforcement=agent.reinforcement, teacher=agent.teacher,
-            shaping=shaping_states, protocol=protocol_state, nonfinite_at=nonfinite_at,
+            seed=state.seed,
+            t=t1,
+            row=pose.row,
+            col=pose.col,
+            heading=pose.heading,
+            learner=agent.learner,
+            reflexes=agent.reflexes,
+            reinforcement=agent.reinforcement,
+            teacher=agent.teacher,
+            shaping=shaping_states,
+            protocol=protocol_state,
+            nonfinite_at=nonfinite_at,
         )
         record = StepRecord(
-            collided=collided, winner=jnp.where(healthy, winner, -1).astype(jnp.int8),
-            reinforcement=jnp.where(healthy, agent.reinforcement, 0.0), pose=pose.as_array(),
+            collided=collided,
+            winner=jnp.where(healthy, winner, -1).astype(jnp.int8),
+            reinforcement=jnp.where(healthy, agent.reinforcement, 0.0),
+            pose=pose.as_array(),
             overrode=decision.overrode & healthy,
         )
         if protocol is not None:  # once the protocol is over the vehicle stops: nothing moves, learns or counts
             running = protocol.running(state.protocol)
             new_state = jax.tree.map(lambda new, old: jnp.where(running, new, old), new_state, state)
             new_state = new_state.replace(t=t1)
-            record = record.replace(collided=record.collided & running, overrode=record.overrode & running,
-                                    winner=jnp.where(running, record.winner, -1).astype(jnp.int8),
-                                    reinforcement=jnp.where(running, record.reinforcement, 0.0))
+            record = record.replace(
+                collided=record.collided & running,
+                overrode=record.overrode & running,
+                winner=jnp.where(running, record.winner, -1).astype(jnp.int8),
+                reinforcement=jnp.where(running, record.reinforcement, 0.0),
+            )
         return new_state, record
 
     return init, step
@@ -405,8 +464,11 @@ def make_vehicle(config: VehicleConfig):
 
 def all_finite(tree):
     """bool []: every floating leaf of `tree` is finite (a reduction, no host callback)."""
-    leaves = [jnp.isfinite(leaf).all() for leaf in jax.tree.leaves(tree) if jnp.issubdtype(jnp.asarray(leaf).dtype,
-                                                                                       jnp.inexact)]
+    leaves = [
+        jnp.isfinite(leaf).all()
+        for leaf in jax.tree.leaves(tree)
+        if jnp.issubdtype(jnp.asarray(leaf).dtype, jnp.inexact)
+    ]
     return jnp.stack(leaves).all() if leaves else jnp.bool_(True)
 
 
@@ -417,8 +479,9 @@ def _bin_record(records: StepRecord, n_components: int) -> BinRecord:
         control=(records.winner[:, None] == jnp.arange(n_components, dtype=jnp.int8)).sum(0, dtype=jnp.int32),
         positive=(records.reinforcement > 0).sum(0, dtype=jnp.int32),
         negative=(records.reinforcement < 0).sum(0, dtype=jnp.int32),
-        overrides=((records.winner[:, None] == jnp.arange(n_components, dtype=jnp.int8)) & records.overrode[:, None]
-                   ).sum(0, dtype=jnp.int32),
+        overrides=(
+            (records.winner[:, None] == jnp.arange(n_components, dtype=jnp.int8)) & records.overrode[:, None]
+        ).sum(0, dtype=jnp.int32),
     )
 
 
@@ -446,8 +509,9 @@ def instructor_states(config: VehicleConfig, seed, policy_states=None) -> dict:
             states[k] = policy_states[reflex.name]
         elif reflex.trained_on:  # train it here, from its own fresh DA
             first = reflex.trained_on[0][0]
-            states[k] = train_phases(reflex.trained_on, seed, init_learner(first, seed, first.params().learner),
-                                     policy_states)
+            states[k] = train_phases(
+                reflex.trained_on, seed, init_learner(first, seed, first.params().learner), policy_states
+            )
         else:
             raise ValueError(f"policy_states: give the trained DA of reflex {reflex.name!r} (it has no trained_on)")
     return states
@@ -455,8 +519,9 @@ def instructor_states(config: VehicleConfig, seed, policy_states=None) -> dict:
 
 def init_learner(config: VehicleConfig, seed, learner_params):
     """A fresh DA state for `config` and one seed (weights from the seed's init stream)."""
-    u_init = rng.uniform(config.rng, jnp.asarray(seed, jnp.uint32), 0, rng.STREAM_INIT,
-                         (config.learner.n_init(config.n_inputs),))
+    u_init = rng.uniform(
+        config.rng, jnp.asarray(seed, jnp.uint32), 0, rng.STREAM_INIT, (config.learner.n_init(config.n_inputs),)
+    )
     return config.learner.init(learner_params, config.n_inputs, u_init)
 
 
@@ -503,16 +568,27 @@ def make_run_one(config: VehicleConfig, steps: int, record: str = "full"):
         if keep_steps:
             records = jax.tree.map(lambda *xs: jnp.concatenate(xs), *[p[1] for p in pieces])
             full = dict(
-                collisions=records.collided, winner=records.winner, reinforcement=records.reinforcement,
+                collisions=records.collided,
+                winner=records.winner,
+                reinforcement=records.reinforcement,
                 poses=jnp.concatenate([start_pose[None], records.pose]),
             )
         if config.protocol is not None:
-            full.update(steps_to_light=state.protocol.steps_to_light, leg_collisions=state.protocol.leg_collisions,
-                        light_found=state.protocol.light_found)
+            full.update(
+                steps_to_light=state.protocol.steps_to_light,
+                leg_collisions=state.protocol.leg_collisions,
+                light_found=state.protocol.light_found,
+            )
         return Result(
-            seeds=state.seed, collisions_per_bin=bins.collisions, control_per_bin=bins.control,
-            positive_per_bin=bins.positive, negative_per_bin=bins.negative, overrides_per_bin=bins.overrides,
-            final=state, nonfinite_at=state.nonfinite_at, **full,
+            seeds=state.seed,
+            collisions_per_bin=bins.collisions,
+            control_per_bin=bins.control,
+            positive_per_bin=bins.positive,
+            negative_per_bin=bins.negative,
+            overrides_per_bin=bins.overrides,
+            final=state,
+            nonfinite_at=state.nonfinite_at,
+            **full,
         )
 
     return run_one
@@ -596,7 +672,9 @@ def seeds_array(seeds) -> np.ndarray:
         return np.arange(int(seeds), dtype=np.uint32)
     array = np.asarray(seeds)
     if array.ndim != 1 or array.size == 0:
-        raise ValueError(f"seeds: expected a positive count or a non-empty 1-D array of integers, got shape {array.shape}")
+        raise ValueError(
+            f"seeds: expected a positive count or a non-empty 1-D array of integers, got shape {array.shape}"
+        )
     if not np.issubdtype(array.dtype, np.integer):
         raise ValueError(f"seeds: expected integers, got dtype {array.dtype}")
     if array.min() < 0 or array.max() > MAX_SEED:
@@ -612,8 +690,11 @@ def warn_divergence(config: VehicleConfig, params=None) -> list[str]:
     """Warn (:class:`DivergenceWarning`) about every known-divergent setting that ``config``'s
     learner, or a params pytree for it (grid axes allowed), reaches; returns the messages."""
     learner = config.learner
-    messages = learner.divergence((params if params is not None else config.params()).learner) if isinstance(
-        learner, core.KnownDivergence) else []
+    messages = (
+        learner.divergence((params if params is not None else config.params()).learner)
+        if isinstance(learner, core.KnownDivergence)
+        else []
+    )
     for message in messages:
         warnings.warn(message, DivergenceWarning, stacklevel=3)
     return messages
@@ -650,8 +731,10 @@ def _check_states(field: str, template, states, n_seeds: int, what: str):
     for (path, leaf), want in zip(jax.tree_util.tree_flatten_with_path(states)[0], jax.tree.leaves(template)):
         shape = tuple(np.shape(leaf))
         if shape != (n_seeds,) + tuple(want.shape):
-            raise ValueError(f"{field}{jax.tree_util.keystr(path)}: shape {shape}, expected "
-                             f"{(n_seeds,) + tuple(want.shape)} for {n_seeds} seeds")
+            raise ValueError(
+                f"{field}{jax.tree_util.keystr(path)}: shape {shape}, expected "
+                f"{(n_seeds,) + tuple(want.shape)} for {n_seeds} seeds"
+            )
     return states
 
 
@@ -672,31 +755,54 @@ def policy_reflexes(config: VehicleConfig) -> dict:
 def policy_state_template(reflex: PolicyReflex):
     """The shapes and dtypes of one vehicle's state of a trained-DA RI."""
     n = reflex.n_inputs
-    return jax.eval_shape(lambda: reflex.learner.init(reflex.learner.params(), n,
-                                                      jnp.zeros(reflex.learner.n_init(n), jnp.float32)))
+    return jax.eval_shape(
+        lambda: reflex.learner.init(reflex.learner.params(), n, jnp.zeros(reflex.learner.n_init(n), jnp.float32))
+    )
 
 
 def check_policy_states(config: VehicleConfig, policy_states, n_seeds: int) -> dict:
     """Check {trained-DA RI name: states [n_seeds, ...]} against `config`; ValueError names the problem."""
     if not isinstance(policy_states, dict):
-        raise ValueError(f"policy_states: expected a dict of trained-DA RI name -> states, got {type(policy_states).__name__}")
+        raise ValueError(
+            f"policy_states: expected a dict of trained-DA RI name -> states, got {type(policy_states).__name__}"
+        )
     policies = policy_reflexes(config)
     for name in policy_states:
         if name not in policies:
-            raise ValueError(f"policy_states: {name!r} is not a trained-DA RI of this vehicle "
-                             f"(those are {sorted(policies) or 'none'})")
+            raise ValueError(
+                f"policy_states: {name!r} is not a trained-DA RI of this vehicle "
+                f"(those are {sorted(policies) or 'none'})"
+            )
         shapes = {(r.learner, r.n_inputs) for r in policies[name]}
         if len(shapes) > 1:
-            raise ValueError(f"policy_states: the trained-DA RIs named {name!r} are different DAs; give them other names")
+            raise ValueError(
+                f"policy_states: the trained-DA RIs named {name!r} are different DAs; give them other names"
+            )
     for name, reflexes in policies.items():
         if name not in policy_states and any(not r.trained_on for r in reflexes):
             raise ValueError(f"policy_states: give the trained DA of reflex {name!r} (it has no trained_on)")
-    return {name: _check_states(f"policy_states[{name!r}]", policy_state_template(policies[name][0]), states, n_seeds,
-                                policies[name][0].learner.name) for name, states in policy_states.items()}
+    return {
+        name: _check_states(
+            f"policy_states[{name!r}]",
+            policy_state_template(policies[name][0]),
+            states,
+            n_seeds,
+            policies[name][0].learner.name,
+        )
+        for name, states in policy_states.items()
+    }
 
 
-def run(config: VehicleConfig, seeds=1, steps: int | None = None, params=None, record: str = "full",
-        devices=None, learner=None, policy_states=None) -> Result:
+def run(
+    config: VehicleConfig,
+    seeds=1,
+    steps: int | None = None,
+    params=None,
+    record: str = "full",
+    devices=None,
+    learner=None,
+    policy_states=None,
+) -> Result:
     """Run every seed of `config` for `steps` steps as one compiled program.
 
     Args:

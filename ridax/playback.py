@@ -98,8 +98,18 @@ CAPTION_BG = (240, 240, 240)
 # Every colour a drawing uses (lines and shapes are drawn without antialiasing,
 # text with fontmode "1"), so GIF frames quantize to this palette exactly.
 _PALETTE_COLORS = [
-    FREE_COLOR, WALL_COLOR, GRID_COLOR, TRAIL_COLOR, COLLISION_COLOR, DA_COLOR,
-    REFLEX_COLOR, LIGHT_COLOR, START_COLOR, TEXT_COLOR, OUTLINE_COLOR, CAPTION_BG,
+    FREE_COLOR,
+    WALL_COLOR,
+    GRID_COLOR,
+    TRAIL_COLOR,
+    COLLISION_COLOR,
+    DA_COLOR,
+    REFLEX_COLOR,
+    LIGHT_COLOR,
+    START_COLOR,
+    TEXT_COLOR,
+    OUTLINE_COLOR,
+    CAPTION_BG,
 ]
 
 _MIN_CELL_PX = 4
@@ -108,6 +118,7 @@ _MIN_CELL_PX = 4
 # --------------------------------------------------------------------------
 # geometry
 # --------------------------------------------------------------------------
+
 
 def frame_size(height: int, width: int, cell_px: int = 32) -> tuple[int, int]:
     """(width_px, height_px) of a picture of an ``height x width`` map."""
@@ -144,6 +155,7 @@ def frame_indices(n_poses: int, max_frames: int) -> np.ndarray:
 # --------------------------------------------------------------------------
 # validation
 # --------------------------------------------------------------------------
+
 
 def _int_array(name: str, x, ndim: int = 1) -> np.ndarray:
     try:
@@ -223,9 +235,7 @@ def _check_run(walls, rows, cols, headings, collided, winner, light):
     else:
         c = np.asarray(collided)
         if c.ndim != 1 or c.shape[0] != t_steps:
-            raise ValueError(
-                f"collided: expected shape [{t_steps}] (one per step, T = len(rows) - 1), "
-                f"got {c.shape}")
+            raise ValueError(f"collided: expected shape [{t_steps}] (one per step, T = len(rows) - 1), got {c.shape}")
         if c.dtype != bool:
             if not np.all((c == 0) | (c == 1)):
                 raise ValueError("collided: expected a bool array")
@@ -235,8 +245,8 @@ def _check_run(walls, rows, cols, headings, collided, winner, light):
         winner = _int_array("winner", winner)
         if winner.shape[0] != t_steps:
             raise ValueError(
-                f"winner: expected shape [{t_steps}] (one per step, T = len(rows) - 1), "
-                f"got {winner.shape}")
+                f"winner: expected shape [{t_steps}] (one per step, T = len(rows) - 1), got {winner.shape}"
+            )
         if np.any(winner < 0):
             raise ValueError("winner: expected 0 (DA) or k >= 1 (reflex k), got a negative value")
     bad = np.flatnonzero((rows < 0) | (rows >= h))
@@ -248,12 +258,10 @@ def _check_run(walls, rows, cols, headings, collided, winner, light):
     bad = np.flatnonzero(walls[rows, cols])
     if bad.size:
         i = bad[0]
-        raise ValueError(
-            f"rows/cols: the pose at step {i}, cell ({rows[i]}, {cols[i]}), is inside a wall")
+        raise ValueError(f"rows/cols: the pose at step {i}, cell ({rows[i]}, {cols[i]}), is inside a wall")
     bad = np.flatnonzero((headings < 0) | (headings >= N_HEADINGS))
     if bad.size:
-        raise ValueError(
-            f"headings: heading {headings[bad[0]]} at step {bad[0]} lies outside 0..{N_HEADINGS - 1}")
+        raise ValueError(f"headings: heading {headings[bad[0]]} at step {bad[0]} lies outside 0..{N_HEADINGS - 1}")
     light = _check_light(light, walls)
     return walls, rows, cols, headings, collided, winner, light
 
@@ -261,6 +269,7 @@ def _check_run(walls, rows, cols, headings, collided, winner, light):
 # --------------------------------------------------------------------------
 # drawing
 # --------------------------------------------------------------------------
+
 
 def _font(size: int = 11):
     try:
@@ -284,8 +293,7 @@ def _background(walls: np.ndarray, light, cell_px: int) -> Image.Image:
     if light is not None:
         cx, cy = cell_center(light[0], light[1], cell_px)
         rad = max(2, int(round(0.36 * cell_px)))
-        d.ellipse((cx - rad, cy - rad, cx + rad, cy + rad), fill=LIGHT_COLOR,
-                  outline=OUTLINE_COLOR)
+        d.ellipse((cx - rad, cy - rad, cx + rad, cy + rad), fill=LIGHT_COLOR, outline=OUTLINE_COLOR)
     return img
 
 
@@ -305,8 +313,7 @@ def _draw_collisions(d: ImageDraw.ImageDraw, rows, cols, collided, upto: int, ce
         d.ellipse((cx - rad, cy - rad, cx + rad, cy + rad), fill=COLLISION_COLOR)
 
 
-def _draw_vehicle(d: ImageDraw.ImageDraw, r: int, c: int, heading: int, cell_px: int,
-                  fill, outline=OUTLINE_COLOR):
+def _draw_vehicle(d: ImageDraw.ImageDraw, r: int, c: int, heading: int, cell_px: int, fill, outline=OUTLINE_COLOR):
     cx, cy = cell_center(r, c, cell_px)
     drow, dcol = DELTAS[heading]
     ux, uy = float(dcol), float(drow)  # x right = +col, y down = +row
@@ -335,8 +342,9 @@ def _controller(winner, t: int, n_steps: int):
     return int(winner[max(t - 1, 0)])
 
 
-def _frame_on(bg: Image.Image, rows, cols, headings, collided, winner, t: int,
-              cell_px: int, trail: bool) -> Image.Image:
+def _frame_on(
+    bg: Image.Image, rows, cols, headings, collided, winner, t: int, cell_px: int, trail: bool
+) -> Image.Image:
     img = bg.copy()
     d = ImageDraw.Draw(img)
     n_steps = rows.shape[0] - 1
@@ -346,8 +354,15 @@ def _frame_on(bg: Image.Image, rows, cols, headings, collided, winner, t: int,
     who = _controller(winner, t, n_steps)
     fill = REFLEX_COLOR if (who is not None and who >= 1) else DA_COLOR
     bumped = t >= 1 and bool(collided[t - 1])
-    _draw_vehicle(d, int(rows[t]), int(cols[t]), int(headings[t]), cell_px, fill,
-                  outline=COLLISION_COLOR if bumped else OUTLINE_COLOR)
+    _draw_vehicle(
+        d,
+        int(rows[t]),
+        int(cols[t]),
+        int(headings[t]),
+        cell_px,
+        fill,
+        outline=COLLISION_COLOR if bumped else OUTLINE_COLOR,
+    )
     text = f"t={t}  collisions={int(np.count_nonzero(collided[:t]))}"
     if who is not None:
         text += "  DA" if who == 0 else f"  reflex {who}"
@@ -355,8 +370,9 @@ def _frame_on(bg: Image.Image, rows, cols, headings, collided, winner, t: int,
     return img
 
 
-def render_frame(walls, rows, cols, headings, t, collided=None, winner=None, light=None,
-                 cell_px: int = 32, trail: bool = True) -> Image.Image:
+def render_frame(
+    walls, rows, cols, headings, t, collided=None, winner=None, light=None, cell_px: int = 32, trail: bool = True
+) -> Image.Image:
     """The arena at step t (0 <= t <= T) as an RGB image of :func:`frame_size`.
 
     ``rows, cols, headings``: int [T+1] poses; ``collided``: bool [T] (step s's
@@ -366,7 +382,8 @@ def render_frame(walls, rows, cols, headings, t, collided=None, winner=None, lig
     """
     cell_px = _check_cell_px(cell_px)
     walls, rows, cols, headings, collided, winner, light = _check_run(
-        walls, rows, cols, headings, collided, winner, light)
+        walls, rows, cols, headings, collided, winner, light
+    )
     n_steps = rows.shape[0] - 1
     try:
         ok = not isinstance(t, bool) and int(t) == t
@@ -378,14 +395,12 @@ def render_frame(walls, rows, cols, headings, t, collided=None, winner=None, lig
     return _frame_on(bg, rows, cols, headings, collided, winner, int(t), cell_px, bool(trail))
 
 
-def render_path(walls, rows, cols, headings, collided=None, light=None,
-                cell_px: int = 32) -> Image.Image:
+def render_path(walls, rows, cols, headings, collided=None, light=None, cell_px: int = 32) -> Image.Image:
     """The whole path as one still picture (thesis figs. 7-5 / 7-8): trail,
     every collision dot, a green ring on the start cell, the vehicle at its final
     pose, caption ``T=<steps> collisions=<total>``."""
     cell_px = _check_cell_px(cell_px)
-    walls, rows, cols, headings, collided, _, light = _check_run(
-        walls, rows, cols, headings, collided, None, light)
+    walls, rows, cols, headings, collided, _, light = _check_run(walls, rows, cols, headings, collided, None, light)
     n_steps = rows.shape[0] - 1
     img = _background(walls, light, cell_px)
     d = ImageDraw.Draw(img)
@@ -393,8 +408,7 @@ def render_path(walls, rows, cols, headings, collided=None, light=None,
     _draw_collisions(d, rows, cols, collided, n_steps, cell_px)
     sx, sy = cell_center(int(rows[0]), int(cols[0]), cell_px)
     rad = max(3, int(round(0.4 * cell_px)))
-    d.ellipse((sx - rad, sy - rad, sx + rad, sy + rad), outline=START_COLOR,
-              width=max(1, cell_px // 12))
+    d.ellipse((sx - rad, sy - rad, sx + rad, sy + rad), outline=START_COLOR, width=max(1, cell_px // 12))
     _draw_vehicle(d, int(rows[-1]), int(cols[-1]), int(headings[-1]), cell_px, DA_COLOR)
     _draw_caption(d, f"T={n_steps}  collisions={int(np.count_nonzero(collided))}")
     return img
@@ -403,6 +417,7 @@ def render_path(walls, rows, cols, headings, collided=None, light=None,
 # --------------------------------------------------------------------------
 # files
 # --------------------------------------------------------------------------
+
 
 def _atomic_save(path, write) -> Path:
     """Write ``path`` atomically via ``write(fileobj)`` (``ridax._io.atomic_write``)."""
@@ -419,15 +434,27 @@ def _palette_image() -> Image.Image:
     return pal
 
 
-def save_gif(path, walls, rows, cols, headings, collided=None, winner=None, light=None,
-             cell_px: int = 32, fps: float = 8, max_frames: int = 400) -> Path:
+def save_gif(
+    path,
+    walls,
+    rows,
+    cols,
+    headings,
+    collided=None,
+    winner=None,
+    light=None,
+    cell_px: int = 32,
+    fps: float = 8,
+    max_frames: int = 400,
+) -> Path:
     """Animated GIF of the run, one frame per pose (``render_frame`` t = 0..T),
     evenly subsampled to ``max_frames`` (first and last kept) when T+1 is more;
     ``fps`` frames per second, looping.  Written atomically; returns the path.
     Nothing is written when the input is invalid (ValueError)."""
     cell_px = _check_cell_px(cell_px)
     walls, rows, cols, headings, collided, winner, light = _check_run(
-        walls, rows, cols, headings, collided, winner, light)
+        walls, rows, cols, headings, collided, winner, light
+    )
     try:
         fps_ok = not isinstance(fps, bool) and float(fps) > 0 and np.isfinite(float(fps))
     except (TypeError, ValueError):
@@ -440,8 +467,9 @@ def save_gif(path, walls, rows, cols, headings, collided=None, winner=None, ligh
     bg = _background(walls, light, cell_px)
     pal = _palette_image()
     frames = [
-        _frame_on(bg, rows, cols, headings, collided, winner, int(t), cell_px, True)
-        .quantize(palette=pal, dither=Image.Dither.NONE)
+        _frame_on(bg, rows, cols, headings, collided, winner, int(t), cell_px, True).quantize(
+            palette=pal, dither=Image.Dither.NONE
+        )
         for t in idx
     ]
     # GIF stores frame delays in 1/100 s; round to that (at least 2/100 s,
@@ -449,23 +477,19 @@ def save_gif(path, walls, rows, cols, headings, collided=None, winner=None, ligh
     duration = 10 * max(2, int(round(100.0 / float(fps))))
 
     def write(tmp):
-        frames[0].save(tmp, format="GIF", save_all=True, append_images=frames[1:],
-                       duration=duration, loop=0)
+        frames[0].save(tmp, format="GIF", save_all=True, append_images=frames[1:], duration=duration, loop=0)
 
     return _atomic_save(path, write)
 
 
-def save_path_png(path, walls, rows, cols, headings, collided=None, light=None,
-                  cell_px: int = 32) -> Path:
+def save_path_png(path, walls, rows, cols, headings, collided=None, light=None, cell_px: int = 32) -> Path:
     """:func:`render_path` written atomically as a PNG; returns the path.
     Nothing is written when the input is invalid (ValueError)."""
-    img = render_path(walls, rows, cols, headings, collided=collided, light=light,
-                      cell_px=cell_px)
+    img = render_path(walls, rows, cols, headings, collided=collided, light=light, cell_px=cell_px)
     return _atomic_save(path, lambda tmp: img.save(tmp, format="PNG"))
 
 
-def side_by_side(images: Sequence[Image.Image], labels: Sequence[str],
-                 gap: int = 8, label_px: int = 20) -> Image.Image:
+def side_by_side(images: Sequence[Image.Image], labels: Sequence[str], gap: int = 8, label_px: int = 20) -> Image.Image:
     """Paste pictures left to right on white, each under its label (e.g. RIDA vs
     DA-only, thesis fig. 7-8).  The result is ``sum(widths) + gap * (n + 1)``
     wide and ``label_px + max(heights) + gap`` high; images are top-aligned."""

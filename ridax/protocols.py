@@ -65,8 +65,13 @@ class Legs:
 
     def init(self) -> LegsState:
         n = self.n_legs
-        return LegsState(leg=jnp.int32(0), leg_t=jnp.int32(0), steps_to_light=jnp.full((n,), -1, jnp.int32),
-                         leg_collisions=jnp.zeros((n,), jnp.int32), light_found=jnp.zeros((n,), bool))
+        return LegsState(
+            leg=jnp.int32(0),
+            leg_t=jnp.int32(0),
+            steps_to_light=jnp.full((n,), -1, jnp.int32),
+            leg_collisions=jnp.zeros((n,), jnp.int32),
+            light_found=jnp.zeros((n,), bool),
+        )
 
     def running(self, state: LegsState):
         return state.leg < self.n_legs
@@ -91,6 +96,7 @@ class Legs:
         col = jnp.where(leg_over & (leg < n_legs), next_start[1], col)
         heading = jnp.where(leg_over & (leg < n_legs), next_start[2], heading)
         leg_t = jnp.where(leg_over, 0, leg_t)
-        new = LegsState(leg=leg, leg_t=leg_t, steps_to_light=steps_to_light, leg_collisions=leg_collisions,
-                        light_found=light_found)
+        new = LegsState(
+            leg=leg, leg_t=leg_t, steps_to_light=steps_to_light, leg_collisions=leg_collisions, light_found=light_found
+        )
         return new, Pose(row=row, col=col, heading=heading)

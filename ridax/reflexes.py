@@ -186,8 +186,9 @@ class _LightReflex:
         _validate.number(f"reflex {self.name}.punishment", self.punishment, -1e6, 1e6)
 
     def params(self) -> LightParams:
-        return LightParams(detect=jnp.float32(self.detect), reward=jnp.float32(self.reward),
-                           punishment=jnp.float32(self.punishment))
+        return LightParams(
+            detect=jnp.float32(self.detect), reward=jnp.float32(self.reward), punishment=jnp.float32(self.punishment)
+        )
 
     def _jogged(self, below, direction):
         """The action after a jog one heading unit in `direction` (-1 left, +1 right)."""
@@ -308,11 +309,15 @@ class PolicyReflex:
                 raise ValueError(f"reflex {self.name}.trained_on[{i}]: expected a (VehicleConfig, steps) pair")
             _validate.integer(f"reflex {self.name}.trained_on[{i}].steps", phase[1], lo=1)
             if phase[0].learner != self.learner:
-                raise ValueError(f"reflex {self.name}.trained_on[{i}]: its DA {phase[0].learner} is not this RI's "
-                                 f"learner {self.learner}")
+                raise ValueError(
+                    f"reflex {self.name}.trained_on[{i}]: its DA {phase[0].learner} is not this RI's "
+                    f"learner {self.learner}"
+                )
             if tuple(phase[0].da_inputs) != self.inputs:
-                raise ValueError(f"reflex {self.name}.inputs: {self.inputs} differ from the inputs "
-                                 f"{tuple(phase[0].da_inputs)} of trained_on[{i}]")
+                raise ValueError(
+                    f"reflex {self.name}.inputs: {self.inputs} differ from the inputs "
+                    f"{tuple(phase[0].da_inputs)} of trained_on[{i}]"
+                )
 
     @property
     def needs_light(self) -> bool:
@@ -326,19 +331,25 @@ class PolicyReflex:
         return {"punishment": jnp.float32(self.punishment)}
 
     def init(self):
-        raise ValueError(f"reflex {self.name}: its state is a trained DA's, made by the engine "
-                         "(trained_on) or given to ridax.run(..., policy_states=)")
+        raise ValueError(
+            f"reflex {self.name}: its state is a trained DA's, made by the engine "
+            "(trained_on) or given to ridax.run(..., policy_states=)"
+        )
 
     def propose(self, params, state, senses, below, u):
         action = self.learner.act(state, jnp.concatenate([senses[name] for name in self.inputs]))
         differs = action != below
-        return Proposal(active=differs, action=action,
-                        reinforcement=jnp.where(differs, params["punishment"], 0.0).astype(jnp.float32),
-                        preempts=differs), state
+        return Proposal(
+            active=differs,
+            action=action,
+            reinforcement=jnp.where(differs, params["punishment"], 0.0).astype(jnp.float32),
+            preempts=differs,
+        ), state
 
 
-def from_policy(trained_on=(), learner=None, inputs=None, rank: int = 1, punishment: float = -1.0,
-                name: str = "teacher") -> PolicyReflex:
+def from_policy(
+    trained_on=(), learner=None, inputs=None, rank: int = 1, punishment: float = -1.0, name: str = "teacher"
+) -> PolicyReflex:
     """A trained DA wrapped as an RI (7.7.2).
 
     Either the engine trains it per seed inside the same compiled program on `trained_on`
@@ -358,7 +369,10 @@ def from_policy(trained_on=(), learner=None, inputs=None, rank: int = 1, punishm
         learner = learner if learner is not None else first.learner
         inputs = inputs if inputs is not None else first.da_inputs
     elif learner is None or inputs is None:
-        raise ValueError(f"reflex {name}: without trained_on, give the learner and inputs of the trained DA "
-                         "you will pass to ridax.run(..., policy_states=)")
-    return PolicyReflex(learner=learner, inputs=tuple(inputs), trained_on=trained_on, rank=rank,
-                        punishment=punishment, name=name)
+        raise ValueError(
+            f"reflex {name}: without trained_on, give the learner and inputs of the trained DA "
+            "you will pass to ridax.run(..., policy_states=)"
+        )
+    return PolicyReflex(
+        learner=learner, inputs=tuple(inputs), trained_on=trained_on, rank=rank, punishment=punishment, name=name
+    )

@@ -26,15 +26,22 @@ def _fmt(stat: dict, digits: int = 1) -> str:
 
 def _static_learner_config(learner) -> dict:
     """The learner's static fields: those that are not traced hyperparameters of ``params()``."""
-    numeric = {f.name for f in dataclasses.fields(learner.params())} if dataclasses.is_dataclass(learner.params()) else set()
+    numeric = (
+        {f.name for f in dataclasses.fields(learner.params())} if dataclasses.is_dataclass(learner.params()) else set()
+    )
     return {k: v for k, v in dataclasses.asdict(learner).items() if k not in numeric}
 
 
 def da_metadata(config: engine.VehicleConfig) -> dict:
     """What a DA checkpoint must agree on with the run that loads it: the learner (its name and
     static fields) and its input layout."""
-    return {"kind": "ridax-da", "learner": config.learner.name, "learner_static": _static_learner_config(config.learner),
-            "da_inputs": list(config.da_inputs), "n_inputs": config.n_inputs}
+    return {
+        "kind": "ridax-da",
+        "learner": config.learner.name,
+        "learner_static": _static_learner_config(config.learner),
+        "da_inputs": list(config.da_inputs),
+        "n_inputs": config.n_inputs,
+    }
 
 
 def save_da(path, config: engine.VehicleConfig, result: engine.Result, history) -> None:
@@ -43,8 +50,13 @@ def save_da(path, config: engine.VehicleConfig, result: engine.Result, history) 
     history: [{"task": name, "steps": n}, ...], what the DAs were trained on, in order. The
     learner's hyperparameters are recorded too (``learner_config``); a run that loads the DAs
     goes on with its own."""
-    metadata = dict(da_metadata(config), seeds=[int(s) for s in np.asarray(result.seeds)], task=config.name,
-                    learner_config=dataclasses.asdict(config.learner), history=list(history))
+    metadata = dict(
+        da_metadata(config),
+        seeds=[int(s) for s in np.asarray(result.seeds)],
+        task=config.name,
+        learner_config=dataclasses.asdict(config.learner),
+        history=list(history),
+    )
     checkpoint.save(path, jax.device_get(result.final.learner), metadata)
 
 
@@ -60,8 +72,9 @@ def load_da(path, config: engine.VehicleConfig, seeds: np.ndarray, flag: str = "
     stored_seeds = metadata.get("seeds")
     if not isinstance(stored_seeds, list) or len(stored_seeds) != len(seeds):
         raise ValueError(f"{flag}: {path} holds DAs for {len(stored_seeds or [])} seeds, this run has {len(seeds)}")
-    template = jax.tree.map(lambda s: jax.ShapeDtypeStruct((len(seeds),) + s.shape, s.dtype),
-                            engine.learner_template(config))
+    template = jax.tree.map(
+        lambda s: jax.ShapeDtypeStruct((len(seeds),) + s.shape, s.dtype), engine.learner_template(config)
+    )
     try:
         learner, _ = checkpoint.load(path, template, expect=da_metadata(config))
     except ValueError as error:
@@ -94,14 +107,19 @@ def finite_seeds(results: dict):
     keep = np.logical_and.reduce(list(finite.values()))
     n = int(keep.size)
     if keep.sum() < 2:
-        raise ValueError(f"every seed but {int(keep.sum())} of {n} had a DA that went non-finite "
-                         f"({', '.join(f'{k} {v}' for k, v in counts.items())}); nothing to report")
-    first = {name: int(np.asarray(r.nonfinite_at)[~finite[name]].min()) for name, r in results.items()
-             if counts[name]}
-    note = ("non-finite DAs (NaN or inf in the state): "
-            + ", ".join(f"{name} {counts[name]} of {n} seeds" + (f" (first at step {first[name]})" if counts[name] else "")
-                        for name in results)
-            + f"; the figures above use the {int(keep.sum())} seeds finite in every vehicle")
+        raise ValueError(
+            f"every seed but {int(keep.sum())} of {n} had a DA that went non-finite "
+            f"({', '.join(f'{k} {v}' for k, v in counts.items())}); nothing to report"
+        )
+    first = {name: int(np.asarray(r.nonfinite_at)[~finite[name]].min()) for name, r in results.items() if counts[name]}
+    note = (
+        "non-finite DAs (NaN or inf in the state): "
+        + ", ".join(
+            f"{name} {counts[name]} of {n} seeds" + (f" (first at step {first[name]})" if counts[name] else "")
+            for name in results
+        )
+        + f"; the figures above use the {int(keep.sum())} seeds finite in every vehicle"
+    )
     sliced = {name: jax.tree.map(lambda a: a[keep], r) for name, r in results.items()}
     return sliced, counts, [note]
 
@@ -122,13 +140,16 @@ def task2_report(seeds, arena, load=None, leg_steps=tasks.LEG_STEPS, jog="nudge"
     leg's cap (``5 * leg_steps``); legs a shorter run did not finish are left out of the table."""
     n_legs = len(tasks.TABLE_7_1_STARTS)
     steps = n_legs * leg_steps if steps is None else steps
-    vehicles = {"RIDA": tasks.task2(arena=arena, leg_steps=leg_steps, jog=jog),
-                "no-RI": tasks.task2(ri=False, arena=arena, leg_steps=leg_steps, jog=jog)}
-    raw = {name: _run(cfg, seeds, steps, load(cfg) if load else None, progress, name)
-           for name, cfg in vehicles.items()}
+    vehicles = {
+        "RIDA": tasks.task2(arena=arena, leg_steps=leg_steps, jog=jog),
+        "no-RI": tasks.task2(ri=False, arena=arena, leg_steps=leg_steps, jog=jog),
+    }
+    raw = {name: _run(cfg, seeds, steps, load(cfg) if load else None, progress, name) for name, cfg in vehicles.items()}
     results, nonfinite, health = finite_seeds(raw)
-    lines = [f"Table 7-1: steps to find the light (cap {leg_steps}), collisions, collisions per step; "
-             f"mean [95% CI] over the {len(seeds)} seeds whose leg ended within {steps} steps (thesis in parentheses)"]
+    lines = [
+        f"Table 7-1: steps to find the light (cap {leg_steps}), collisions, collisions per step; "
+        f"mean [95% CI] over the {len(seeds)} seeds whose leg ended within {steps} steps (thesis in parentheses)"
+    ]
     summary = {"legs": [list(s) for s in tasks.TABLE_7_1_STARTS], "jog": jog, "leg_steps": leg_steps, "steps": steps}
     for name, result in results.items():
         taken, hits = np.asarray(result.steps_to_light), np.asarray(result.leg_collisions)
@@ -139,92 +160,146 @@ def task2_report(seeds, arena, load=None, leg_steps=tasks.LEG_STEPS, jog="nudge"
             thesis_steps = tasks.TABLE_7_1[name]["steps"][leg]
             thesis_collisions = tasks.TABLE_7_1[name]["collisions"][leg]
             ended = taken[:, leg] >= 0
-            row = {"start": list(start), "seeds_ended": int(ended.sum()), "thesis_steps": thesis_steps,
-                   "thesis_collisions": thesis_collisions,
-                   "thesis_collisions_per_step": round(thesis_collisions / thesis_steps, 3)}
+            row = {
+                "start": list(start),
+                "seeds_ended": int(ended.sum()),
+                "thesis_steps": thesis_steps,
+                "thesis_collisions": thesis_collisions,
+                "thesis_collisions_per_step": round(thesis_collisions / thesis_steps, 3),
+            }
             if not ended.any():
                 rows.append(row)
                 lines.append(f"  {str(start):<11} not reached within {steps} steps")
                 continue
             leg_taken, leg_hits = taken[ended, leg], hits[ended, leg]
-            row.update(steps=_stat(leg_taken), collisions=_stat(leg_hits),
-                       collisions_per_step=_stat(leg_hits / np.maximum(leg_taken, 1)),
-                       found=float(found[ended, leg].mean()))
+            row.update(
+                steps=_stat(leg_taken),
+                collisions=_stat(leg_hits),
+                collisions_per_step=_stat(leg_hits / np.maximum(leg_taken, 1)),
+                found=float(found[ended, leg].mean()),
+            )
             rows.append(row)
             partial = "" if ended.all() else f"  ({row['seeds_ended']} seeds)"
-            lines.append(f"  {str(start):<11} steps {_fmt(row['steps'])} ({thesis_steps:>3})  collisions "
-                         f"{_fmt(row['collisions'])} ({thesis_collisions:>2})  per step "
-                         f"{_fmt(row['collisions_per_step'], 3)} ({row['thesis_collisions_per_step']:.2f})  "
-                         f"found {row['found']:.0%}{partial}")
+            lines.append(
+                f"  {str(start):<11} steps {_fmt(row['steps'])} ({thesis_steps:>3})  collisions "
+                f"{_fmt(row['collisions'])} ({thesis_collisions:>2})  per step "
+                f"{_fmt(row['collisions_per_step'], 3)} ({row['thesis_collisions_per_step']:.2f})  "
+                f"found {row['found']:.0%}{partial}"
+            )
         summary[name] = rows
     rida = results["RIDA"]
     jogs = np.asarray(rida.overrides_per_bin)[:, :, 1].mean(0)
     positive = np.asarray(rida.positive_per_bin).mean(0)
-    summary["fig_7_12"] = {"light_ri_activations_per_10": jogs.round(3).tolist(),
-                           "positive_reinforcement_per_10": positive.round(3).tolist()}
+    summary["fig_7_12"] = {
+        "light_ri_activations_per_10": jogs.round(3).tolist(),
+        "positive_reinforcement_per_10": positive.round(3).tolist(),
+    }
     lines.append("fig. 7-12, RIDA per 10 steps, first 20 bins: light-RI activations / positive reinforcement")
     lines.append("  " + " ".join(f"{j:.2f}/{p:.2f}" for j, p in zip(jogs[:20], positive[:20])))
     summary["nonfinite_seeds"] = nonfinite
     return lines + health, summary, raw
 
 
-def task3_report(seeds, arena, load=None, steps=100, start=(3, 2, 7), jog="nudge", reinforce="own-move",
-                 own_history=False, progress=None):
+def task3_report(
+    seeds,
+    arena,
+    load=None,
+    steps=100,
+    start=(3, 2, 7),
+    jog="nudge",
+    reinforce="own-move",
+    own_history=False,
+    progress=None,
+):
     """Task 3's report. ``load``: config -> trained DAs to start from instead of the task-2
     pretraining. ``own_history``: the no-RI vehicle starts from a DA trained on task 2
     without RIs (each vehicle keeps its own history) instead of the RIDA vehicle's."""
     if load and own_history:
-        raise ValueError("--load-da: a checkpoint holds one set of task-2 DAs; it cannot give each vehicle its own history")
+        raise ValueError(
+            "--load-da: a checkpoint holds one set of task-2 DAs; it cannot give each vehicle its own history"
+        )
     readings = dict(arena=arena, start=start, jog=jog, reinforce=reinforce)
     if load:  # start from loaded task-2 DAs instead of training them here
         readings["pretrain_steps"] = 0
-    vehicles = {"RIDA": tasks.task3(**readings),
-                "no-RI": tasks.task3(ri=False, pretrained_with_ri=not own_history, **readings)}
-    raw = {name: _run(cfg, seeds, steps, load(cfg) if load else None, progress, name)
-           for name, cfg in vehicles.items()}
+    vehicles = {
+        "RIDA": tasks.task3(**readings),
+        "no-RI": tasks.task3(ri=False, pretrained_with_ri=not own_history, **readings),
+    }
+    raw = {name: _run(cfg, seeds, steps, load(cfg) if load else None, progress, name) for name, cfg in vehicles.items()}
     results, nonfinite, health = finite_seeds(raw)
     positive = {name: np.asarray(r.positive_per_bin).sum(1) * 10.0 / steps for name, r in results.items()}
-    ratio = bootstrap_ci(np.stack([positive["RIDA"], positive["no-RI"]], 1), statistic=_ratio_of_means,
-                         reps=1000, seed=0)
+    ratio = bootstrap_ci(
+        np.stack([positive["RIDA"], positive["no-RI"]], 1), statistic=_ratio_of_means, reps=1000, seed=0
+    )
     rida = results["RIDA"]
     summary = {
-        "readings": {"start": None if start is None else list(start), "jog": jog, "reinforce": reinforce,
-                     "own_history": own_history, "steps": steps,
-                     "pretrain": "loaded" if load else f"{tasks.TASK3_PRETRAIN_STEPS} steps of task 2"},
+        "readings": {
+            "start": None if start is None else list(start),
+            "jog": jog,
+            "reinforce": reinforce,
+            "own_history": own_history,
+            "steps": steps,
+            "pretrain": "loaded" if load else f"{tasks.TASK3_PRETRAIN_STEPS} steps of task 2",
+        },
         "positive_per_10": {name: _stat(p) for name, p in positive.items()},
-        "ratio_rida_over_no_ri": {"point": _finite_or_none(ratio[0]),
-                                  "ci95": [_finite_or_none(ratio[1]), _finite_or_none(ratio[2])], "thesis": 2.0,
-                                  "note": "null: unbounded, a mean of the no-RI vehicle was 0"},
+        "ratio_rida_over_no_ri": {
+            "point": _finite_or_none(ratio[0]),
+            "ci95": [_finite_or_none(ratio[1]), _finite_or_none(ratio[2])],
+            "thesis": 2.0,
+            "note": "null: unbounded, a mean of the no-RI vehicle was 0",
+        },
         "fig_7_14": {
             "positive_per_10": np.asarray(rida.positive_per_bin).mean(0).round(3).tolist(),
             "light_ri_activations_per_10": np.asarray(rida.overrides_per_bin)[:, :, 1].mean(0).round(3).tolist(),
             "collision_ri_activations_per_10": np.asarray(rida.overrides_per_bin)[:, :, 2].mean(0).round(3).tolist(),
         },
     }
-    lines = [f"readings: jog {jog}, reinforce {reinforce}, start {start}, no-RI's task-2 DA "
-             f"{'its own (no RI)' if own_history else 'the RIDA one'}",
-             f"positive reinforcement per 10 steps over {steps} steps, mean [95% CI]:"]
+    lines = [
+        f"readings: jog {jog}, reinforce {reinforce}, start {start}, no-RI's task-2 DA "
+        f"{'its own (no RI)' if own_history else 'the RIDA one'}",
+        f"positive reinforcement per 10 steps over {steps} steps, mean [95% CI]:",
+    ]
     lines += [f"  {name:<6} {_fmt(summary['positive_per_10'][name], 2)}" for name in positive]
     lines.append(f"  RIDA / no-RI = {ratio[0]:.2f} [{ratio[1]:.2f}, {ratio[2]:.2f}] (thesis: about 2)")
     fig = summary["fig_7_14"]
     lines.append("fig. 7-14, RIDA per 10 steps: positive / light-RI / collision-RI activations")
-    lines.append("  " + " ".join(f"{p:.2f}/{j:.2f}/{c:.2f}" for p, j, c in zip(
-        fig["positive_per_10"], fig["light_ri_activations_per_10"], fig["collision_ri_activations_per_10"])))
+    lines.append(
+        "  "
+        + " ".join(
+            f"{p:.2f}/{j:.2f}/{c:.2f}"
+            for p, j, c in zip(
+                fig["positive_per_10"], fig["light_ri_activations_per_10"], fig["collision_ri_activations_per_10"]
+            )
+        )
+    )
     summary["nonfinite_seeds"] = nonfinite
     return lines + health, summary, raw
 
 
-def task4_report(seeds, arena, load=None, training_steps=tasks.TASK4_TRAINING_STEPS,
-                 performance_steps=tasks.TASK4_PERFORMANCE_STEPS, progress=None, instructor=None):
+def task4_report(
+    seeds,
+    arena,
+    load=None,
+    training_steps=tasks.TASK4_TRAINING_STEPS,
+    performance_steps=tasks.TASK4_PERFORMANCE_STEPS,
+    progress=None,
+    instructor=None,
+):
     """Task 4's report. ``instructor``: trained RRNN states [seeds, ...] (task 1's DA, e.g. loaded)
     to act as the instructor, instead of training one 500 steps on task 1 in the program."""
     steps_kw = {"teacher_steps": 0} if instructor is not None else {}
-    vehicles = {"training": (tasks.task4_training(arena=arena, **steps_kw), training_steps),
-                "performance": (tasks.task4(arena=arena, training_steps=training_steps, **steps_kw), performance_steps),
-                "untaught": (tasks.task4(arena=arena, training_steps=training_steps, taught=False), performance_steps)}
-    policy_states = {"training": {"teacher": instructor}, "performance": {"teacher": instructor}} if instructor is not None else {}
-    raw = {name: _run(cfg, seeds, steps, progress=progress, label=name, policy_states=policy_states.get(name))
-           for name, (cfg, steps) in vehicles.items()}
+    vehicles = {
+        "training": (tasks.task4_training(arena=arena, **steps_kw), training_steps),
+        "performance": (tasks.task4(arena=arena, training_steps=training_steps, **steps_kw), performance_steps),
+        "untaught": (tasks.task4(arena=arena, training_steps=training_steps, taught=False), performance_steps),
+    }
+    policy_states = (
+        {"training": {"teacher": instructor}, "performance": {"teacher": instructor}} if instructor is not None else {}
+    )
+    raw = {
+        name: _run(cfg, seeds, steps, progress=progress, label=name, policy_states=policy_states.get(name))
+        for name, (cfg, steps) in vehicles.items()
+    }
     results, nonfinite, health = finite_seeds(raw)
     training = results["training"]
     caught = np.asarray(training.overrides_per_bin)[:, :, 2].sum(1)
@@ -233,9 +308,13 @@ def task4_report(seeds, arena, load=None, training_steps=tasks.TASK4_TRAINING_ST
         "training_collisions_per_10": np.asarray(training.collisions_per_bin).mean(0).round(3).tolist(),
         "performance_collisions": _stat(results["performance"].total_collisions),
         "untaught_collisions": _stat(results["untaught"].total_collisions),
-        "performance_collisions_per_10": np.asarray(results["performance"].collisions_per_bin).mean(0).round(3).tolist(),
+        "performance_collisions_per_10": np.asarray(results["performance"].collisions_per_bin)
+        .mean(0)
+        .round(3)
+        .tolist(),
         "thesis": {"instructor_failures": 1, "performance_collisions": 1},
-        "training_steps": training_steps, "performance_steps": performance_steps,
+        "training_steps": training_steps,
+        "performance_steps": performance_steps,
     }
     lines = [
         f"training ({training_steps} steps): instructor failures caught by the collision RI "
@@ -244,7 +323,8 @@ def task4_report(seeds, arena, load=None, training_steps=tasks.TASK4_TRAINING_ST
         + " ".join(f"{c:.2f}" for c in summary["training_collisions_per_10"]),
         f"performance ({performance_steps} steps, no RI): collisions {_fmt(summary['performance_collisions'])} "
         f"(thesis: 1); untaught perceptron {_fmt(summary['untaught_collisions'])}",
-        "  collisions per 10 steps (fig. 7-17): " + " ".join(f"{c:.2f}" for c in summary["performance_collisions_per_10"]),
+        "  collisions per 10 steps (fig. 7-17): "
+        + " ".join(f"{c:.2f}" for c in summary["performance_collisions_per_10"]),
     ]
     summary["nonfinite_seeds"] = nonfinite
     return lines + health, summary, raw
@@ -258,27 +338,53 @@ def figures(task: str, results: dict) -> dict:
     per_10 = "per 10 steps"
     if task == "task2":
         rida = results["RIDA"]
-        return {"fig_7_12.png": ({"light-RI activations": np.asarray(rida.overrides_per_bin)[:, :, 1],
-                                  "positive reinforcement": np.asarray(rida.positive_per_bin)},
-                                 per_10, "task 2, RIDA: light-RI activations and positive reinforcement (fig. 7-12)")}
+        return {
+            "fig_7_12.png": (
+                {
+                    "light-RI activations": np.asarray(rida.overrides_per_bin)[:, :, 1],
+                    "positive reinforcement": np.asarray(rida.positive_per_bin),
+                },
+                per_10,
+                "task 2, RIDA: light-RI activations and positive reinforcement (fig. 7-12)",
+            )
+        }
     if task == "task3":
         rida, no_ri = results["RIDA"], results["no-RI"]
-        return {"fig_7_14.png": ({"positive reinforcement, RIDA": np.asarray(rida.positive_per_bin),
-                                  "positive reinforcement, no-RI": np.asarray(no_ri.positive_per_bin),
-                                  "light-RI activations, RIDA": np.asarray(rida.overrides_per_bin)[:, :, 1],
-                                  "collision-RI activations, RIDA": np.asarray(rida.overrides_per_bin)[:, :, 2]},
-                                 per_10, "task 3: positive reinforcement and RI activations (fig. 7-14)")}
+        return {
+            "fig_7_14.png": (
+                {
+                    "positive reinforcement, RIDA": np.asarray(rida.positive_per_bin),
+                    "positive reinforcement, no-RI": np.asarray(no_ri.positive_per_bin),
+                    "light-RI activations, RIDA": np.asarray(rida.overrides_per_bin)[:, :, 1],
+                    "collision-RI activations, RIDA": np.asarray(rida.overrides_per_bin)[:, :, 2],
+                },
+                per_10,
+                "task 3: positive reinforcement and RI activations (fig. 7-14)",
+            )
+        }
     if task == "task4":
-        return {"fig_7_16.png": ({"perceptron collisions, training": np.asarray(results["training"].collisions_per_bin)},
-                                 f"collisions {per_10}", "task 4, training phase (fig. 7-16)"),
-                "fig_7_17.png": ({"taught perceptron": np.asarray(results["performance"].collisions_per_bin),
-                                  "untaught perceptron": np.asarray(results["untaught"].collisions_per_bin)},
-                                 f"collisions {per_10}", "task 4, performance phase, no RI (fig. 7-17)")}
+        return {
+            "fig_7_16.png": (
+                {"perceptron collisions, training": np.asarray(results["training"].collisions_per_bin)},
+                f"collisions {per_10}",
+                "task 4, training phase (fig. 7-16)",
+            ),
+            "fig_7_17.png": (
+                {
+                    "taught perceptron": np.asarray(results["performance"].collisions_per_bin),
+                    "untaught perceptron": np.asarray(results["untaught"].collisions_per_bin),
+                },
+                f"collisions {per_10}",
+                "task 4, performance phase, no RI (fig. 7-17)",
+            ),
+        }
     raise ValueError(f"task: no figures for {task!r}; light tasks are {', '.join(LIGHT_TASKS)}")
 
 
 REPORTS = {"task2": task2_report, "task3": task3_report, "task4": task4_report}
 #: The config whose DA a task's --save-da writes and --load-da reads.
-REPORTS_CONFIG = {"task2": lambda arena: tasks.task2(arena=arena),
-                  "task3": lambda arena: tasks.task3(arena=arena, pretrain_steps=0),
-                  "task4": lambda arena: tasks.task4(arena=arena)}
+REPORTS_CONFIG = {
+    "task2": lambda arena: tasks.task2(arena=arena),
+    "task3": lambda arena: tasks.task3(arena=arena, pretrain_steps=0),
+    "task4": lambda arena: tasks.task4(arena=arena),
+}

@@ -48,8 +48,10 @@ def uniform(generator: str, seed, step, stream: int, shape: tuple[int, ...]):
     size = 1
     for n in shape:
         size *= n
-    base = _mix(_mix(jnp.asarray(seed, jnp.uint32) ^ jnp.uint32(0x9E3779B9))
-                ^ (jnp.asarray(step, jnp.uint32) * jnp.uint32(0x85EBCA6B) + jnp.uint32(stream) * jnp.uint32(0xC2B2AE35)))
+    base = _mix(
+        _mix(jnp.asarray(seed, jnp.uint32) ^ jnp.uint32(0x9E3779B9))
+        ^ (jnp.asarray(step, jnp.uint32) * jnp.uint32(0x85EBCA6B) + jnp.uint32(stream) * jnp.uint32(0xC2B2AE35))
+    )
     bits = _mix(base + jnp.arange(size, dtype=jnp.uint32) * jnp.uint32(0x27D4EB2F))
     return ((bits >> 8).astype(jnp.float32) * jnp.float32(2.0**-24)).reshape(shape)
 

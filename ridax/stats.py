@@ -114,9 +114,7 @@ def _check_pair(x, y) -> tuple[np.ndarray, np.ndarray]:
     if x.ndim != y.ndim:
         raise ValueError(f"x and y must have the same ndim, got x {x.shape} and y {y.shape}")
     if x.ndim == 2 and x.shape[1] != y.shape[1]:
-        raise ValueError(
-            f"x and y must have the same number of task columns, got x {x.shape} and y {y.shape}"
-        )
+        raise ValueError(f"x and y must have the same number of task columns, got x {x.shape} and y {y.shape}")
     return x, y
 
 
@@ -150,6 +148,7 @@ def mean_summary(x) -> dict:
 def format_ci(point, ci, digits: int = 2, width: int = 0) -> str:
     """``point [lo, hi]`` with ``digits`` decimals, each number right-aligned to ``width``;
     "-" for a missing number, "inf"/"nan" as such. The one formatter of every table."""
+
     def number(x):
         if x is None:
             return "-".rjust(width)
@@ -459,15 +458,19 @@ def welch_t(x, y) -> dict:
     if np.ptp(x) == 0 and np.ptp(y) == 0:
         diff = float(x[0] - y[0])
         t = 0.0 if diff == 0 else math.copysign(math.inf, diff)
-        return {"t": t, "df": float(x.size + y.size - 2), "p_value": 1.0 if diff == 0 else 0.0,
-                "cohen_d": d, "hedges_g": g}
+        return {
+            "t": t,
+            "df": float(x.size + y.size - 2),
+            "p_value": 1.0 if diff == 0 else 0.0,
+            "cohen_d": d,
+            "hedges_g": g,
+        }
     with warnings.catch_warnings():
         # near-constant samples trigger scipy's "catastrophic cancellation" note
         warnings.simplefilter("ignore", RuntimeWarning)
         res = scipy.stats.ttest_ind(x, y, equal_var=False)
     df = float(getattr(res, "df", np.nan))
-    return {"t": float(res.statistic), "df": df, "p_value": float(res.pvalue),
-            "cohen_d": d, "hedges_g": g}
+    return {"t": float(res.statistic), "df": df, "p_value": float(res.pvalue), "cohen_d": d, "hedges_g": g}
 
 
 # --------------------------------------------------------------------------
@@ -614,8 +617,7 @@ def compare(x, y, lower_is_better: bool = True, reps: int = 2000, seed: int = 0)
     rng = np.random.default_rng(s[4])
     diffs = np.empty(reps)
     for i in range(reps):
-        diffs[i] = (x[rng.integers(0, x.size, x.size)].mean()
-                    - y[rng.integers(0, y.size, y.size)].mean())
+        diffs[i] = x[rng.integers(0, x.size, x.size)].mean() - y[rng.integers(0, y.size, y.size)].mean()
     dlo, dhi = _percentile_interval(diffs, 0.95)
     p, plo, phi = probability_of_improvement_ci(x, y, lower_is_better, reps=reps, seed=s[5])
     return {
@@ -666,8 +668,7 @@ def learning_curve_measures(counts_per_bin, window_bins: int = 3, *, bin_steps: 
     w = int(window_bins)
     steps = np.full(seeds, bins * int(bin_steps), dtype=np.int64)
     if w <= bins:
-        zeros = np.concatenate([np.zeros((seeds, 1), np.int64),
-                                np.cumsum(c == 0, axis=1, dtype=np.int64)], axis=1)
+        zeros = np.concatenate([np.zeros((seeds, 1), np.int64), np.cumsum(c == 0, axis=1, dtype=np.int64)], axis=1)
         full = (zeros[:, w:] - zeros[:, :-w]) == w  # [seeds, bins - w + 1]
         hit = full.any(axis=1)
         steps[hit] = np.argmax(full[hit], axis=1) * int(bin_steps)

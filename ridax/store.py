@@ -12,6 +12,7 @@ is ignored and cleaned up later. Assumes one writer per sweep directory at a tim
         store.write_chunk(i, run_chunk(i))
     results = store.read_all()
 """
+
 from __future__ import annotations
 
 import datetime as _dt
@@ -25,8 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from ridax._io import (NpzReader, atomic_write, fsync_dir, is_temp_for, json_normalize,
-                       sha256_json, write_npz)
+from ridax._io import NpzReader, atomic_write, fsync_dir, is_temp_for, json_normalize, sha256_json, write_npz
 
 __all__ = ["StoreError", "CorruptChunkError", "SweepStore", "config_hash", "FORMAT", "VERSION"]
 
@@ -99,8 +99,9 @@ class SweepStore:
 
     # ------------------------------------------------------------------ opening
     @classmethod
-    def create_or_open(cls, directory: str | os.PathLike, config: Mapping[str, Any], n_chunks: int,
-                       versions: Mapping[str, Any]) -> "SweepStore":
+    def create_or_open(
+        cls, directory: str | os.PathLike, config: Mapping[str, Any], n_chunks: int, versions: Mapping[str, Any]
+    ) -> "SweepStore":
         """Create a sweep in ``directory``, or reopen the one there if its config hash matches.
 
         Refuses with :class:`StoreError` if the directory holds a sweep of another config or
@@ -122,11 +123,14 @@ class SweepStore:
             store = cls.open(d)
             if store.config_hash != h:
                 diff = _config_diff(store.config, cfg)
-                raise StoreError(f"{d} holds a sweep with a different config (hash {store.config_hash[:12]} "
-                                 f"vs {h[:12]}); differing keys: " + "; ".join(diff or ["<none found>"]))
+                raise StoreError(
+                    f"{d} holds a sweep with a different config (hash {store.config_hash[:12]} "
+                    f"vs {h[:12]}); differing keys: " + "; ".join(diff or ["<none found>"])
+                )
             if store.n_chunks != int(n_chunks):
-                raise StoreError(f"{d} holds this config's sweep with n_chunks={store.n_chunks}, "
-                                 f"asked for n_chunks={n_chunks}")
+                raise StoreError(
+                    f"{d} holds this config's sweep with n_chunks={store.n_chunks}, asked for n_chunks={n_chunks}"
+                )
             if store.versions != vers:
                 diff = _config_diff(store.versions, vers)
                 warnings.warn(f"reopening sweep {d} with different versions: " + "; ".join(diff), stacklevel=2)
@@ -139,8 +143,10 @@ class SweepStore:
             stray = [e for e in entries if not is_temp_for(e, MANIFEST)]
             if stray:
                 names = ", ".join(sorted(e.name for e in stray)[:5])
-                raise StoreError(f"{d} is not empty but holds no {MANIFEST} (found: {names}"
-                                 f"{', ...' if len(stray) > 5 else ''}); refusing to use it as a sweep directory")
+                raise StoreError(
+                    f"{d} is not empty but holds no {MANIFEST} (found: {names}"
+                    f"{', ...' if len(stray) > 5 else ''}); refusing to use it as a sweep directory"
+                )
             for e in entries:  # leftovers of a creation killed mid-write
                 e.unlink(missing_ok=True)
         else:
@@ -176,14 +182,18 @@ class SweepStore:
         except (ValueError, UnicodeDecodeError) as e:
             raise StoreError(f"manifest {mpath} is truncated or corrupted (invalid JSON: {e})") from e
         if not isinstance(manifest, dict) or manifest.get("format") != FORMAT:
-            raise StoreError(f"{mpath} is not a ridax sweep manifest (no {FORMAT!r} marker); "
-                             f"{d} looks like an output directory of something else")
+            raise StoreError(
+                f"{mpath} is not a ridax sweep manifest (no {FORMAT!r} marker); "
+                f"{d} looks like an output directory of something else"
+            )
         body = {k: v for k, v in manifest.items() if k != "manifest_sha256"}
         if manifest.get("manifest_sha256") != sha256_json(body):
             raise StoreError(f"manifest {mpath} is corrupted (checksum mismatch)")
         if manifest.get("version") != VERSION:
-            raise StoreError(f"manifest {mpath} has unsupported format version {manifest.get('version')!r} "
-                             f"(this ridax reads version {VERSION})")
+            raise StoreError(
+                f"manifest {mpath} has unsupported format version {manifest.get('version')!r} "
+                f"(this ridax reads version {VERSION})"
+            )
         return cls(d, manifest)
 
     # ------------------------------------------------------------------ chunks
@@ -230,8 +240,10 @@ class SweepStore:
         try:
             with NpzReader(p, StoreError, CHUNK_FORMAT, (VERSION,)) as r:
                 if r.header.get("chunk") != i or r.header.get("config_hash") != self.config_hash:
-                    raise StoreError(f"{p} belongs to another chunk or sweep (chunk {r.header.get('chunk')!r}, "
-                                     f"config hash {str(r.header.get('config_hash'))[:12]})")
+                    raise StoreError(
+                        f"{p} belongs to another chunk or sweep (chunk {r.header.get('chunk')!r}, "
+                        f"config hash {str(r.header.get('config_hash'))[:12]})"
+                    )
                 return r.read_all()
         except CorruptChunkError:
             raise
@@ -259,9 +271,10 @@ class SweepStore:
                     bad.append(e)
             if bad:
                 raise CorruptChunkError(
-                    f"{len(bad)} corrupted chunk file(s) in {self.chunk_dir}: "
-                    + "; ".join(str(e) for e in bad),
-                    [j for e in bad for j in e.indices], [q for e in bad for q in e.paths])
+                    f"{len(bad)} corrupted chunk file(s) in {self.chunk_dir}: " + "; ".join(str(e) for e in bad),
+                    [j for e in bad for j in e.indices],
+                    [q for e in bad for q in e.paths],
+                )
         return found
 
     def missing(self, verify: bool = False) -> list[int]:
@@ -289,8 +302,9 @@ class SweepStore:
         missing = self.missing()
         if missing:
             shown = ", ".join(map(str, missing[:10])) + (", ..." if len(missing) > 10 else "")
-            raise StoreError(f"sweep {self.directory} is incomplete: {len(missing)} of {self.n_chunks} "
-                             f"chunks missing ({shown})")
+            raise StoreError(
+                f"sweep {self.directory} is incomplete: {len(missing)} of {self.n_chunks} chunks missing ({shown})"
+            )
         layout = self._grid_layout()
         want = None if keys is None else list(keys)
         parts: list[dict[str, np.ndarray]] = []
@@ -302,16 +316,17 @@ class SweepStore:
                 want = list(chunk)
             bad_keys = set(chunk) != set(want) if keys is None else not set(want) <= set(chunk)
             if bad_keys:
-                raise StoreError(f"chunk {i} of {self.directory} has arrays {sorted(chunk)}, "
-                                 f"expected {sorted(want)}")
+                raise StoreError(f"chunk {i} of {self.directory} has arrays {sorted(chunk)}, expected {sorted(want)}")
             if layout is None:
                 parts.append({k: chunk[k] for k in want})
             else:
                 self._place(i, chunk, want, layout, grid, filled)
         if layout is not None:
             if not filled.all():
-                raise StoreError(f"the chunks of {self.directory} do not cover every grid point and seed "
-                                 f"({int((~filled).sum())} of {filled.size} missing)")
+                raise StoreError(
+                    f"the chunks of {self.directory} do not cover every grid point and seed "
+                    f"({int((~filled).sum())} of {filled.size} missing)"
+                )
             return {k: grid[k] for k in want}
         out = {}
         for k in want:
@@ -328,11 +343,16 @@ class SweepStore:
             return None
         try:
             chunks = self.config["chunks"]
-            layout = {"chunk_seeds": int(chunks["chunk_seeds"]), "n_seed_chunks": int(chunks["n_seed_chunks"]),
-                      "n_points": int(self.config["n_points"]), "n_seeds": int(self.config["seeds"]["count"])}
+            layout = {
+                "chunk_seeds": int(chunks["chunk_seeds"]),
+                "n_seed_chunks": int(chunks["n_seed_chunks"]),
+                "n_points": int(self.config["n_points"]),
+                "n_seeds": int(self.config["seeds"]["count"]),
+            }
         except (KeyError, TypeError, ValueError) as e:
-            raise StoreError(f"{self.directory} is a ridax.sweep directory without a readable chunk layout "
-                             f"(manifest config: {e!r})") from None
+            raise StoreError(
+                f"{self.directory} is a ridax.sweep directory without a readable chunk layout (manifest config: {e!r})"
+            ) from None
         if min(layout.values()) < 1:
             raise StoreError(f"{self.directory}: the manifest's chunk layout is invalid ({layout})")
         return layout
@@ -340,14 +360,23 @@ class SweepStore:
     def _place(self, i: int, chunk: dict, want: list, layout: dict, grid: dict, filled: np.ndarray) -> None:
         """Put chunk `i` of a ridax.sweep directory into `grid` ({name: [G, S, ...]})."""
         if "seeds" not in chunk or "points" not in chunk:
-            raise StoreError(f"chunk {i} of {self.directory} has no 'seeds' and 'points' arrays "
-                             f"(has {sorted(chunk)}), so it cannot be placed on the sweep's grid")
+            raise StoreError(
+                f"chunk {i} of {self.directory} has no 'seeds' and 'points' arrays "
+                f"(has {sorted(chunk)}), so it cannot be placed on the sweep's grid"
+            )
         n_points, n_seeds = layout["n_points"], layout["n_seeds"]
         s0 = (i % layout["n_seed_chunks"]) * layout["chunk_seeds"]
         seeds, points = chunk["seeds"], chunk["points"]
         n = len(seeds) if seeds.ndim == 1 else -1
-        if (n < 1 or points.ndim != 1 or not len(points) or not np.issubdtype(points.dtype, np.integer)
-                or s0 + n > n_seeds or points.min() < 0 or points.max() >= n_points):
+        if (
+            n < 1
+            or points.ndim != 1
+            or not len(points)
+            or not np.issubdtype(points.dtype, np.integer)
+            or s0 + n > n_seeds
+            or points.min() < 0
+            or points.max() >= n_points
+        ):
             raise StoreError(f"chunk {i} of {self.directory} does not fit the sweep's layout")
         for k in want:
             a = chunk[k]
@@ -355,13 +384,17 @@ class SweepStore:
                 shape, where = ((n_seeds,), slice(s0, s0 + n)) if k == "seeds" else ((n_points,), points)
             else:
                 if a.shape[:2] != (len(points), n):
-                    raise StoreError(f"chunk {i} of {self.directory}: array {k!r} has shape {a.shape}, expected "
-                                     f"[{len(points)} points, {n} seeds, ...]")
+                    raise StoreError(
+                        f"chunk {i} of {self.directory}: array {k!r} has shape {a.shape}, expected "
+                        f"[{len(points)} points, {n} seeds, ...]"
+                    )
                 shape, where = (n_points, n_seeds, *a.shape[2:]), (points[:, None], np.arange(s0, s0 + n))
             if k not in grid:
                 grid[k] = np.zeros(shape, a.dtype)
             if grid[k].shape != shape or grid[k].dtype != a.dtype:
-                raise StoreError(f"chunk {i} of {self.directory}: array {k!r} is {a.dtype} {list(a.shape)}, "
-                                 f"other chunks' are {grid[k].dtype} [..., {list(grid[k].shape[2:])}]")
+                raise StoreError(
+                    f"chunk {i} of {self.directory}: array {k!r} is {a.dtype} {list(a.shape)}, "
+                    f"other chunks' are {grid[k].dtype} [..., {list(grid[k].shape[2:])}]"
+                )
             grid[k][where] = a
         filled[points[:, None], np.arange(s0, s0 + n)] = True

@@ -26,21 +26,27 @@ def task0(arena: arena_lib.Arena | None = None, sustain: int = 1, ri: bool = Tru
     """Task 0 (7.3): reflexive avoidance. The collision RI alone over a DA that goes forward.
     ``ri=False``: the same vehicle with no RI, driving into the first wall."""
     return VehicleConfig(
-        name="task0" if ri else "task0-no-ri", arena=arena or arena_lib.thesis(), learner=Forward(),
-        reflexes=(CollisionReflex(sustain=sustain),) if ri else (), start=THESIS_START,
+        name="task0" if ri else "task0-no-ri",
+        arena=arena or arena_lib.thesis(),
+        learner=Forward(),
+        reflexes=(CollisionReflex(sustain=sustain),) if ri else (),
+        start=THESIS_START,
     )
 
 
-def task1(ri: bool = True, arena: arena_lib.Arena | None = None, learner: RRNN | None = None,
-          sustain: int = 1) -> VehicleConfig:
+def task1(
+    ri: bool = True, arena: arena_lib.Arena | None = None, learner: RRNN | None = None, sustain: int = 1
+) -> VehicleConfig:
     """Task 1 (7.4): learned avoidance. An RRNN DA on the sonar, with the collision RI.
 
     ``ri=False`` is the thesis's comparison vehicle: the same DA, no RI; a collision still
     gives it -1 (``collision_reinforcement``) but nothing overrides its move.
     """
     return VehicleConfig(
-        name="task1" if ri else "task1-no-ri", arena=arena or arena_lib.thesis(),
-        learner=learner or RRNN(), reflexes=(CollisionReflex(sustain=sustain),) if ri else (),
+        name="task1" if ri else "task1-no-ri",
+        arena=arena or arena_lib.thesis(),
+        learner=learner or RRNN(),
+        reflexes=(CollisionReflex(sustain=sustain),) if ri else (),
         start=THESIS_START,
     )
 
@@ -55,8 +61,14 @@ TABLE_7_1 = {
 LEG_STEPS = 400
 
 
-def task2(ri: bool = True, arena: arena_lib.Arena | None = None, learner: RRNN | None = None,
-          leg_steps: int = LEG_STEPS, goal_radius: int = 0, jog: str = "nudge") -> VehicleConfig:
+def task2(
+    ri: bool = True,
+    arena: arena_lib.Arena | None = None,
+    learner: RRNN | None = None,
+    leg_steps: int = LEG_STEPS,
+    goal_radius: int = 0,
+    jog: str = "nudge",
+) -> VehicleConfig:
     """Task 2 (7.5): avoid collisions and find the light, over Table 7-1's five legs.
 
     The task-1 DA gets the light ring as well as the sonar (30 inputs); the light-seeking RI
@@ -67,7 +79,9 @@ def task2(ri: bool = True, arena: arena_lib.Arena | None = None, learner: RRNN |
     Run it for ``5 * leg_steps`` steps so that every leg can finish.
     """
     base = dict(
-        arena=arena or arena_lib.thesis(), learner=learner or RRNN(), da_inputs=("sonar", "light"),
+        arena=arena or arena_lib.thesis(),
+        learner=learner or RRNN(),
+        da_inputs=("sonar", "light"),
         protocol=Legs(TABLE_7_1_STARTS, leg_steps=leg_steps, goal_radius=goal_radius),
     )
     light_ri = LightSeekingReflex(rank=1, jog=jog)
@@ -80,13 +94,21 @@ def task2(ri: bool = True, arena: arena_lib.Arena | None = None, learner: RRNN |
 TASK3_PRETRAIN_STEPS = 200
 
 
-def task3(ri: bool = True, arena: arena_lib.Arena | None = None, learner: RRNN | None = None,
-          start=(3, 2, 7), pretrain_steps: int = TASK3_PRETRAIN_STEPS, pretrained_with_ri: bool = True,
-          jog: str = "nudge", reinforce: str = "own-move") -> VehicleConfig:
+def task3(
+    ri: bool = True,
+    arena: arena_lib.Arena | None = None,
+    learner: RRNN | None = None,
+    start=(3, 2, 7),
+    pretrain_steps: int = TASK3_PRETRAIN_STEPS,
+    pretrained_with_ri: bool = True,
+    jog: str = "nudge",
+    reinforce: str = "own-move",
+) -> VehicleConfig:
     """Task 3 (7.6): avoid the light and avoid collisions, starting from a task-2 DA.
 
     Each seed's DA is first trained ``pretrain_steps`` steps on task 2 (0: none, for a DA
-    given to ``ridax.run(..., learner=)``), inside the same compiled program: with its RIs (``pretrained_with_ri=True``, the default, so that both
+    given to ``ridax.run(..., learner=)``), inside the same compiled program: with its RIs
+    (``pretrained_with_ri=True``, the default, so that both
     vehicles start from the same DA), or as task 2's no-RI vehicle (``False``: each vehicle
     keeps its own history). ``ri=True``: the light-avoiding RI (rank 1) under the collision
     RI; ``ri=False``: the simple-reinforcement vehicle, reinforced by the light-avoiding policy
@@ -96,7 +118,11 @@ def task3(ri: bool = True, arena: arena_lib.Arena | None = None, learner: RRNN |
     arena = arena or arena_lib.thesis()
     learner = learner or RRNN()
     _validate.integer("pretrain_steps", pretrain_steps, lo=0)
-    pretrain = ((task2(ri=pretrained_with_ri, arena=arena, learner=learner, jog=jog), pretrain_steps),) if pretrain_steps else ()
+    pretrain = (
+        ((task2(ri=pretrained_with_ri, arena=arena, learner=learner, jog=jog), pretrain_steps),)
+        if pretrain_steps
+        else ()
+    )
     base = dict(arena=arena, learner=learner, da_inputs=("sonar", "light"), start=start, pretrain=pretrain)
     light_ri = LightAvoidingReflex(rank=1, jog=jog, reinforce=reinforce)
     if ri:
@@ -110,8 +136,12 @@ TASK4_TRAINING_STEPS = 200
 TASK4_PERFORMANCE_STEPS = 100
 
 
-def task4_training(arena: arena_lib.Arena | None = None, teacher_steps: int = TASK4_TEACHER_STEPS,
-                   taught: bool = True, mode: str = "online") -> VehicleConfig:
+def task4_training(
+    arena: arena_lib.Arena | None = None,
+    teacher_steps: int = TASK4_TEACHER_STEPS,
+    taught: bool = True,
+    mode: str = "online",
+) -> VehicleConfig:
     """Task 4's training phase (7.7.2): a perceptron DA on the 5 binary "near" sonar inputs,
     taught by an RRNN trained ``teacher_steps`` steps on task 1 and acting as an RI (rank 1,
     named "teacher"), backed by the collision RI (rank 2). ``teacher_steps=0``: the RRNN's
@@ -127,21 +157,33 @@ def task4_training(arena: arena_lib.Arena | None = None, teacher_steps: int = TA
     else:
         teacher = from_policy(learner=RRNN(), inputs=("sonar",), rank=1)
     return VehicleConfig(
-        name="task4-training" if taught else "task4-untaught", arena=arena, learner=Perceptron(mode=mode),
-        da_inputs=("sonar_near",), reflexes=(teacher, CollisionReflex(rank=2)) if taught else (),
+        name="task4-training" if taught else "task4-untaught",
+        arena=arena,
+        learner=Perceptron(mode=mode),
+        da_inputs=("sonar_near",),
+        reflexes=(teacher, CollisionReflex(rank=2)) if taught else (),
         start=THESIS_START,
     )
 
 
-def task4(arena: arena_lib.Arena | None = None, training_steps: int = TASK4_TRAINING_STEPS,
-          teacher_steps: int = TASK4_TEACHER_STEPS, taught: bool = True, mode: str = "online") -> VehicleConfig:
+def task4(
+    arena: arena_lib.Arena | None = None,
+    training_steps: int = TASK4_TRAINING_STEPS,
+    teacher_steps: int = TASK4_TEACHER_STEPS,
+    taught: bool = True,
+    mode: str = "online",
+) -> VehicleConfig:
     """Task 4's performance phase (7.7.3): the perceptron alone, no RI, after ``training_steps``
     of training (:func:`task4_training`) inside the same compiled program. ``taught=False``:
     a perceptron that had no teacher."""
     training = task4_training(arena, teacher_steps, taught=taught, mode=mode)
     return VehicleConfig(
-        name="task4" if taught else "task4-untaught", arena=training.arena, learner=training.learner,
-        da_inputs=training.da_inputs, start=THESIS_START, pretrain=((training, training_steps),),
+        name="task4" if taught else "task4-untaught",
+        arena=training.arena,
+        learner=training.learner,
+        da_inputs=training.da_inputs,
+        start=THESIS_START,
+        pretrain=((training, training_steps),),
     )
 
 
@@ -176,21 +218,33 @@ class Task:
 
 #: Every named vehicle (the command line, sweeps and compare read this, and only this).
 #: Thesis values: collisions in 100 steps, one trial each (7.3.3, 7.4.3).
-REGISTRY = {task.name: task for task in (
-    Task("task0", task0, thesis=(("collisions_per_100", 37),), variants=(("RI-only", "task0"),),
-         no_ri_variants=(("no-RI", "task0-no-ri"),)),
-    Task("task0-no-ri", task0, options=(("ri", False),)),
-    Task("task1", task1, thesis=(("collisions_per_100", 11), ("collisions_last_third", 0)),
-         variants=(("RIDA", "task1"), ("RI-only", "task0"), ("DA-only", "task1-no-ri")),
-         no_ri_variants=(("DA-only", "task1-no-ri"),)),
-    Task("task1-no-ri", task1, options=(("ri", False),), thesis=(("collisions_per_100", 64),)),
-    Task("task2", task2, report="task2"),
-    Task("task2-no-ri", task2, options=(("ri", False),)),
-    Task("task3", task3, report="task3"),
-    Task("task3-no-ri", task3, options=(("ri", False),)),
-    Task("task4", task4, report="task4"),
-    Task("task4-training", task4_training),
-)}
+REGISTRY = {
+    task.name: task
+    for task in (
+        Task(
+            "task0",
+            task0,
+            thesis=(("collisions_per_100", 37),),
+            variants=(("RI-only", "task0"),),
+            no_ri_variants=(("no-RI", "task0-no-ri"),),
+        ),
+        Task("task0-no-ri", task0, options=(("ri", False),)),
+        Task(
+            "task1",
+            task1,
+            thesis=(("collisions_per_100", 11), ("collisions_last_third", 0)),
+            variants=(("RIDA", "task1"), ("RI-only", "task0"), ("DA-only", "task1-no-ri")),
+            no_ri_variants=(("DA-only", "task1-no-ri"),),
+        ),
+        Task("task1-no-ri", task1, options=(("ri", False),), thesis=(("collisions_per_100", 64),)),
+        Task("task2", task2, report="task2"),
+        Task("task2-no-ri", task2, options=(("ri", False),)),
+        Task("task3", task3, report="task3"),
+        Task("task3-no-ri", task3, options=(("ri", False),)),
+        Task("task4", task4, report="task4"),
+        Task("task4-training", task4_training),
+    )
+}
 
 
 def get(name: str) -> VehicleConfig:

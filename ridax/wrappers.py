@@ -123,14 +123,27 @@ class ReflexWrapper:
         env_params, reflex_params = self._split(params)
         if not self.reflexes:
             out = self._env.step(key, state.env_state, action, env_params)
-            decision = core.Decision(action=action, da_action=action, reinforcement=jnp.float32(0.0),
-                                     winner=jnp.int32(0), overrode=jnp.bool_(False), proposals=(), probes=())
+            decision = core.Decision(
+                action=action,
+                da_action=action,
+                reinforcement=jnp.float32(0.0),
+                winner=jnp.int32(0),
+                overrode=jnp.bool_(False),
+                proposals=(),
+                probes=(),
+            )
             reflex_states = ()
         else:
             noise = [jax.random.uniform(jax.random.fold_in(key, _STREAM + r.rank), (r.n_noise,)) for r in self.reflexes]
             decision, reflex_states = core.decide(
-                self.reflexes, reflex_params, state.reflexes, self._senses(state.env_state, state.obs, env_params),
-                action, noise, self._probe(state.env_state, env_params))
+                self.reflexes,
+                reflex_params,
+                state.reflexes,
+                self._senses(state.env_state, state.obs, env_params),
+                action,
+                noise,
+                self._probe(state.env_state, env_params),
+            )
             out = self._env.step(key, state.env_state, decision.action, env_params)
         obs, env_state, reward, *flags, info = out
         done = jnp.asarray(flags[0], bool)
@@ -144,6 +157,11 @@ class ReflexWrapper:
             reward = reward + jnp.where(won, decision.reinforcement, 0.0)
         elif self.reward == "replace":
             reward = jnp.where(won, decision.reinforcement, reward)
-        info = {**info, "ri_reinforcement": decision.reinforcement, "winner": decision.winner,
-                "overrode": decision.overrode, "action": decision.action}
+        info = {
+            **info,
+            "ri_reinforcement": decision.reinforcement,
+            "winner": decision.winner,
+            "overrode": decision.overrode,
+            "action": decision.action,
+        }
         return (obs, ReflexState(env_state=env_state, obs=obs, reflexes=reflex_states), reward, *flags, info)

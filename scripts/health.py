@@ -29,7 +29,6 @@ import math
 import sys
 from pathlib import Path
 
-import numpy as np
 
 import ridax
 from ridax import tasks
@@ -37,9 +36,16 @@ from ridax.learners import RRNN
 
 DEFAULT_TASKS = ("task1", "task1-no-ri", "task2", "task2-no-ri", "task3", "task3-no-ri", "task4", "task4-training")
 #: Each RRNN hyperparameter's allowed range (``RRNN.__post_init__``); traces must stay below 1.
-CORNERS = {"feature_rate": (0.0, 1.0), "action_rate": (0.0, 1.0), "critic_rate": (0.0, 1.0),
-           "feature_trace": (0.0, 0.99), "action_trace": (0.0, 0.99), "discount": (0.0, 1.0),
-           "feature_noise": (0.0, 1000.0), "action_noise": (0.0, 1000.0)}
+CORNERS = {
+    "feature_rate": (0.0, 1.0),
+    "action_rate": (0.0, 1.0),
+    "critic_rate": (0.0, 1.0),
+    "feature_trace": (0.0, 0.99),
+    "action_trace": (0.0, 0.99),
+    "discount": (0.0, 1.0),
+    "feature_noise": (0.0, 1000.0),
+    "action_noise": (0.0, 1000.0),
+}
 PRINTED_RATES = (0.001, 0.01, 0.1, 0.5, 1.0)
 
 
@@ -49,9 +55,16 @@ def _health(result) -> dict:
     out = []
     for g, point in enumerate(result.points):
         bad = at[g] >= 0
-        out.append({"point": point, "seeds": int(at.shape[1]), "steps": int(result.steps),
-                    "nonfinite": int(bad.sum()), "share": float(bad.mean()),
-                    "first_step": int(at[g][bad].min()) if bad.any() else None})
+        out.append(
+            {
+                "point": point,
+                "seeds": int(at.shape[1]),
+                "steps": int(result.steps),
+                "nonfinite": int(bad.sum()),
+                "share": float(bad.mean()),
+                "first_step": int(at[g][bad].min()) if bad.any() else None,
+            }
+        )
     return out
 
 
@@ -77,8 +90,14 @@ def part_corners(args, out: Path) -> list:
         for field, ends in CORNERS.items():
             config = tasks.task1(learner=RRNN(critic=critic))
             print(f"corners: {critic} {field} {ends}", file=sys.stderr, flush=True)
-            result = _sweep(config, args.corner_seeds, args.steps, out / f"{critic}-{field}",
-                            grid={f"learner.{field}": list(ends)}, progress=not args.no_progress)
+            result = _sweep(
+                config,
+                args.corner_seeds,
+                args.steps,
+                out / f"{critic}-{field}",
+                grid={f"learner.{field}": list(ends)},
+                progress=not args.no_progress,
+            )
             rows += [{"critic": critic, "field": field, **row} for row in _health(result)]
     return rows
 
@@ -86,20 +105,34 @@ def part_corners(args, out: Path) -> list:
 def part_printed(args, out: Path) -> list:
     config = tasks.task1(learner=RRNN(critic="printed"))
     print("printed: feature_rate x action_rate", file=sys.stderr, flush=True)
-    result = _sweep(config, args.corner_seeds, args.steps, out / "grid",
-                    grid={"learner.feature_rate": list(PRINTED_RATES), "learner.action_rate": list(PRINTED_RATES)},
-                    progress=not args.no_progress)
+    result = _sweep(
+        config,
+        args.corner_seeds,
+        args.steps,
+        out / "grid",
+        grid={"learner.feature_rate": list(PRINTED_RATES), "learner.action_rate": list(PRINTED_RATES)},
+        progress=not args.no_progress,
+    )
     return _health(result)
 
 
 def _table(title: str, rows: list, keys: tuple) -> str:
-    lines = [title, "| " + " | ".join(keys) + " | seeds | steps | non-finite | share | first step |",
-             "|" + "---|" * (len(keys) + 5)]
+    lines = [
+        title,
+        "| " + " | ".join(keys) + " | seeds | steps | non-finite | share | first step |",
+        "|" + "---|" * (len(keys) + 5),
+    ]
     for row in rows:
-        label = [str(row.get(k, row["point"].get(k, ""))) if k != "point" else
-                 ", ".join(f"{a}={b}" for a, b in row["point"].items()) for k in keys]
-        lines.append("| " + " | ".join(label) + f" | {row['seeds']} | {row['steps']} | {row['nonfinite']} | "
-                     f"{row['share']:.1%} | {row['first_step'] if row['first_step'] is not None else '-'} |")
+        label = [
+            str(row.get(k, row["point"].get(k, "")))
+            if k != "point"
+            else ", ".join(f"{a}={b}" for a, b in row["point"].items())
+            for k in keys
+        ]
+        lines.append(
+            "| " + " | ".join(label) + f" | {row['seeds']} | {row['steps']} | {row['nonfinite']} | "
+            f"{row['share']:.1%} | {row['first_step'] if row['first_step'] is not None else '-'} |"
+        )
     return "\n".join(lines)
 
 
@@ -126,8 +159,11 @@ def main(argv=None) -> int:
     if "defaults" in parts:
         report["defaults"] = part_defaults(args, out / "defaults")
         total = sum(r["seeds"] * r["steps"] for r in report["defaults"])
-        tables.append(_table(f"defaults ({total:.3g} vehicle-steps in all, pretraining not counted)",
-                             report["defaults"], ("task",)))
+        tables.append(
+            _table(
+                f"defaults ({total:.3g} vehicle-steps in all, pretraining not counted)", report["defaults"], ("task",)
+            )
+        )
     if "corners" in parts:
         report["corners"] = part_corners(args, out / "corners")
         tables.append(_table("RRNN corners, task 1", report["corners"], ("critic", "point")))
@@ -137,8 +173,10 @@ def main(argv=None) -> int:
     text = "\n\n".join(tables)
     print(text)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "health.json").write_text(json.dumps(dataclasses.asdict(report) if dataclasses.is_dataclass(report)
-                                                else report, indent=2, default=str) + "\n")
+    (out / "health.json").write_text(
+        json.dumps(dataclasses.asdict(report) if dataclasses.is_dataclass(report) else report, indent=2, default=str)
+        + "\n"
+    )
     print(f"wrote {out}/health.json")
     return 0
 

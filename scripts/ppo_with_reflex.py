@@ -105,9 +105,11 @@ def balance_reflex(threshold: float = 0.15, reinforcement: float = -1.0, rank: i
 
     def fn(params, senses, below, u):
         theta = senses["obs"][2]
-        return Proposal(active=jnp.abs(theta) > params["threshold"],
-                        action=jnp.where(theta > 0, 1, 0).astype(jnp.int32),
-                        reinforcement=jnp.asarray(params["reinforcement"], jnp.float32))
+        return Proposal(
+            active=jnp.abs(theta) > params["threshold"],
+            action=jnp.where(theta > 0, 1, 0).astype(jnp.int32),
+            reinforcement=jnp.asarray(params["reinforcement"], jnp.float32),
+        )
 
     return from_function("balance", rank=rank, fn=fn, threshold=threshold, reinforcement=reinforcement)
 
@@ -176,22 +178,35 @@ def config_of(config: dict | None = None) -> dict:
     if unknown:
         raise ValueError(f"config: unknown keys {unknown}")
     c = {**DEFAULTS, **config}
-    for key in ("NUM_ENVS", "NUM_STEPS", "UPDATE_EPOCHS", "NUM_MINIBATCHES", "HIDDEN", "BIN_STEPS",
-                "EVAL_ENVS", "EVAL_STEPS"):
+    for key in (
+        "NUM_ENVS",
+        "NUM_STEPS",
+        "UPDATE_EPOCHS",
+        "NUM_MINIBATCHES",
+        "HIDDEN",
+        "BIN_STEPS",
+        "EVAL_ENVS",
+        "EVAL_STEPS",
+    ):
         if isinstance(c[key], bool) or not isinstance(c[key], (int, np.integer)) or c[key] < 1:
             raise ValueError(f"config {key}: expected an integer >= 1, got {c[key]!r}")
     batch = c["NUM_ENVS"] * c["NUM_STEPS"]
     if batch % c["NUM_MINIBATCHES"]:
-        raise ValueError(f"config: NUM_ENVS * NUM_STEPS = {batch} is not divisible by NUM_MINIBATCHES "
-                         f"= {c['NUM_MINIBATCHES']}")
+        raise ValueError(
+            f"config: NUM_ENVS * NUM_STEPS = {batch} is not divisible by NUM_MINIBATCHES = {c['NUM_MINIBATCHES']}"
+        )
     if int(c["TOTAL_TIMESTEPS"]) < batch:
-        raise ValueError(f"timesteps: {int(c['TOTAL_TIMESTEPS'])} is fewer than one PPO update "
-                         f"(NUM_ENVS * NUM_STEPS = {batch} env steps)")
+        raise ValueError(
+            f"timesteps: {int(c['TOTAL_TIMESTEPS'])} is fewer than one PPO update "
+            f"(NUM_ENVS * NUM_STEPS = {batch} env steps)"
+        )
     if c["BIN_STEPS"] % c["NUM_ENVS"]:
         raise ValueError(f"config BIN_STEPS: {c['BIN_STEPS']} is not a multiple of NUM_ENVS = {c['NUM_ENVS']}")
     if n_bins(c) < 1:
-        raise ValueError(f"timesteps: {int(c['TOTAL_TIMESTEPS'])} gives {num_updates(c)} update(s) of {batch} "
-                         f"env steps, less than one bin of {c['BIN_STEPS']} env steps")
+        raise ValueError(
+            f"timesteps: {int(c['TOTAL_TIMESTEPS'])} gives {num_updates(c)} update(s) of {batch} "
+            f"env steps, less than one bin of {c['BIN_STEPS']} env steps"
+        )
     if not (isinstance(c["THRESHOLD"], (int, float)) and math.isfinite(c["THRESHOLD"]) and c["THRESHOLD"] >= 0):
         raise ValueError(f"threshold: expected a finite number >= 0 (rad), got {c['THRESHOLD']!r}")
     return c
@@ -239,8 +254,9 @@ def make_train(config: dict | None = None):
         frac = 1.0 - (count // (c["NUM_MINIBATCHES"] * c["UPDATE_EPOCHS"])) / updates
         return c["LR"] * frac
 
-    tx = optax.chain(optax.clip_by_global_norm(c["MAX_GRAD_NORM"]),
-                     optax.adam(schedule if c["ANNEAL_LR"] else c["LR"], eps=1e-5))
+    tx = optax.chain(
+        optax.clip_by_global_norm(c["MAX_GRAD_NORM"]), optax.adam(schedule if c["ANNEAL_LR"] else c["LR"], eps=1e-5)
+    )
     env_step = jax.vmap(env.step, in_axes=(0, 0, 0, None))
     env_reset = jax.vmap(env.reset, in_axes=(0, None))
 
@@ -257,13 +273,15 @@ def make_train(config: dict | None = None):
                 obs, state, alive, ret = carry
                 logits, _ = network.apply(params, obs)
                 obs, state, reward, terminated, truncated, _ = base.step(
-                    k, state, jnp.argmax(logits).astype(jnp.int32), base_params)
+                    k, state, jnp.argmax(logits).astype(jnp.int32), base_params
+                )
                 ret = ret + jnp.where(alive, reward, 0.0)
                 alive = alive & ~(terminated | truncated)
                 return (obs, state, alive, ret), terminated
 
             (_, _, _, ret), falls = jax.lax.scan(
-                body, (obs, state, jnp.bool_(True), jnp.float32(0.0)), jax.random.split(k_steps, c["EVAL_STEPS"]))
+                body, (obs, state, jnp.bool_(True), jnp.float32(0.0)), jax.random.split(k_steps, c["EVAL_STEPS"])
+            )
             return ret, falls.sum()
 
         rets, falls = jax.vmap(one)(jax.random.split(rng, c["EVAL_ENVS"]))
@@ -286,14 +304,29 @@ def make_train(config: dict | None = None):
                 action = jax.random.categorical(k_act, logits).astype(jnp.int32)  # phi_DA
                 log_prob = jnp.take_along_axis(jax.nn.log_softmax(logits), action[:, None], axis=1)[:, 0]
                 obs, env_state, reward, terminated, truncated, info = env_step(
-                    jax.random.split(k_step, n_envs), env_state, action, env_params)
+                    jax.random.split(k_step, n_envs), env_state, action, env_params
+                )
                 _, final_value = network.apply(state.params, info["final_observation"])
                 boot = jnp.where(truncated & ~terminated, final_value, 0.0)
                 fell_cart = terminated & (jnp.abs(info["final_observation"][:, 0]) > base_params.x_threshold)
-                t = Transition(done=(terminated | truncated).astype(jnp.float32), bootstrap=boot, action=action,
-                               value=value, reward=reward.astype(jnp.float32), log_prob=log_prob, obs=last_obs)
-                counts = jnp.stack([terminated.sum(), fell_cart.sum(), info["overrode"].sum(),
-                                    (info["winner"] > 0).sum(), (terminated | truncated).sum()]).astype(jnp.int32)
+                t = Transition(
+                    done=(terminated | truncated).astype(jnp.float32),
+                    bootstrap=boot,
+                    action=action,
+                    value=value,
+                    reward=reward.astype(jnp.float32),
+                    log_prob=log_prob,
+                    obs=last_obs,
+                )
+                counts = jnp.stack(
+                    [
+                        terminated.sum(),
+                        fell_cart.sum(),
+                        info["overrode"].sum(),
+                        (info["winner"] > 0).sum(),
+                        (terminated | truncated).sum(),
+                    ]
+                ).astype(jnp.int32)
                 return (state, env_state, obs, rng), (t, counts)
 
             runner, (traj, counts) = jax.lax.scan(rollout_step, runner, None, n_steps)
@@ -347,8 +380,7 @@ def make_train(config: dict | None = None):
         names = ("falls", "cart_out", "overrides", "ri_wins", "episodes")
         out = {f"{name}_per_bin": to_bins(counts[:, i, :]) for i, name in enumerate(names)}
         eval_return, eval_falls = evaluate(runner[0].params, k_eval)
-        return {**out, "loss": losses, "eval_return": eval_return, "eval_falls": eval_falls,
-                "params": runner[0].params}
+        return {**out, "loss": losses, "eval_return": eval_return, "eval_falls": eval_falls, "params": runner[0].params}
 
     return train
 
@@ -383,11 +415,18 @@ def early_late(per_bin: np.ndarray) -> dict:
 
 def machine_info() -> dict:
     devs = jax.devices()
-    return {"backend": jax.default_backend(), "devices": [str(d) for d in devs],
-            "device_kind": devs[0].device_kind, "cpu_count": os.cpu_count(), "platform": platform.platform(),
-            "processor": platform.processor() or platform.machine(), "python": platform.python_version(),
-            "jax": jax.__version__, "gymnax": getattr(gymnax, "__version__", "?"),
-            "xla_flags": os.environ.get("XLA_FLAGS", "")}
+    return {
+        "backend": jax.default_backend(),
+        "devices": [str(d) for d in devs],
+        "device_kind": devs[0].device_kind,
+        "cpu_count": os.cpu_count(),
+        "platform": platform.platform(),
+        "processor": platform.processor() or platform.machine(),
+        "python": platform.python_version(),
+        "jax": jax.__version__,
+        "gymnax": getattr(gymnax, "__version__", "?"),
+        "xla_flags": os.environ.get("XLA_FLAGS", ""),
+    }
 
 
 def plot(path: Path, falls: dict, evals: dict, overrides: dict, bin_steps: int, seeds: int, threshold: float) -> None:
@@ -403,8 +442,9 @@ def plot(path: Path, falls: dict, evals: dict, overrides: dict, bin_steps: int, 
     ax, cx, bx = fig.add_subplot(1, 3, 1), fig.add_subplot(1, 3, 2), fig.add_subplot(1, 3, 3)
     kilo = FuncFormatter(lambda x, _: f"{x / 1000:g}k")
     for axis, curves, ylabel, title in (
-            (ax, falls, f"falls per {bin_steps} env steps", f"training falls (RI at |theta| > {threshold} rad)"),
-            (cx, overrides, f"reflex overrides per {bin_steps} env steps", "overrides of the sampled action")):
+        (ax, falls, f"falls per {bin_steps} env steps", f"training falls (RI at |theta| > {threshold} rad)"),
+        (cx, overrides, f"reflex overrides per {bin_steps} env steps", "overrides of the sampled action"),
+    ):
         for i, (label, a) in enumerate(curves.items()):
             m, lo, hi = stats.mean_ci(a.astype(np.float64), axis=0)
             xs = (np.arange(m.size) + 1) * bin_steps
@@ -448,8 +488,8 @@ def experiment(seeds: int, config: dict, seed: int = 0, reps: int = 2000, log=pr
     ev_falls = {label: o["eval_falls"].astype(np.float64) for label, o in outs.items()}
     evaluation = {
         "protocol": f"greedy policy on the bare {base['ENV_NAME']} (no reflex), {base['EVAL_ENVS']} starts per seed: "
-                    f"return of the first episode (max {base['EVAL_STEPS']}) and falls in {base['EVAL_STEPS']} "
-                    "steps per start (auto-reset), summed over the starts",
+        f"return of the first episode (max {base['EVAL_STEPS']}) and falls in {base['EVAL_STEPS']} "
+        "steps per start (auto-reset), summed over the starts",
         "return": {label: _ci(v) for label, v in ev_ret.items()},
         "falls": {label: _ci(v) for label, v in ev_falls.items()},
         "return_vs_ppo": stats.compare(ev_ret["ppo+RI"], ev_ret["ppo"], lower_is_better=False, reps=reps, seed=seed),
@@ -458,28 +498,48 @@ def experiment(seeds: int, config: dict, seed: int = 0, reps: int = 2000, log=pr
     }
     for key in ("return_vs_ppo", "falls_vs_ppo"):
         evaluation[key].pop("x", None), evaluation[key].pop("y", None)
-    training = {label: {
-        "falls_per_bin": early_late(o["falls_per_bin"]),
-        "cart_out_share_of_falls": float(o["cart_out_per_bin"].sum() / max(1, o["falls_per_bin"].sum())),
-        "overrides_per_bin": early_late(o["overrides_per_bin"]),
-        "ri_wins_per_bin": early_late(o["ri_wins_per_bin"]),
-        "total_falls": _ci(o["falls_per_bin"].sum(axis=1)),
-        "final_loss": dict(zip(("total", "value", "actor", "entropy"),
-                               map(float, o["loss"][:, -1].mean(axis=0)))),
-        "all_finite": bool(np.isfinite(o["loss"]).all() and np.isfinite(o["eval_return"]).all()),
-    } for label, o in outs.items()}
+    training = {
+        label: {
+            "falls_per_bin": early_late(o["falls_per_bin"]),
+            "cart_out_share_of_falls": float(o["cart_out_per_bin"].sum() / max(1, o["falls_per_bin"].sum())),
+            "overrides_per_bin": early_late(o["overrides_per_bin"]),
+            "ri_wins_per_bin": early_late(o["ri_wins_per_bin"]),
+            "total_falls": _ci(o["falls_per_bin"].sum(axis=1)),
+            "final_loss": dict(zip(("total", "value", "actor", "entropy"), map(float, o["loss"][:, -1].mean(axis=0)))),
+            "all_finite": bool(np.isfinite(o["loss"]).all() and np.isfinite(o["eval_return"]).all()),
+        }
+        for label, o in outs.items()
+    }
     return {
-        "script": "scripts/ppo_with_reflex.py", "argv": sys.argv,
-        "config": {**base, "REFLEX": "per variant", "SEEDS": seeds, "SEED": seed,
-                   "NUM_UPDATES": num_updates(base), "BINS": n_bins(base)},
-        "machine": machine_info(), "timing_s": timing,
-        "training": training, "evaluation": evaluation, "compare": report,
-        "per_seed": {label: {"falls_per_bin": o["falls_per_bin"].tolist(),
-                             "overrides_per_bin": o["overrides_per_bin"].tolist(),
-                             "eval_return": o["eval_return"].tolist(), "eval_falls": o["eval_falls"].tolist()}
-                     for label, o in outs.items()},
-        "_arrays": {"falls": falls, "eval_return": ev_ret,
-                    "overrides": {label: o["overrides_per_bin"] for label, o in outs.items()}},
+        "script": "scripts/ppo_with_reflex.py",
+        "argv": sys.argv,
+        "config": {
+            **base,
+            "REFLEX": "per variant",
+            "SEEDS": seeds,
+            "SEED": seed,
+            "NUM_UPDATES": num_updates(base),
+            "BINS": n_bins(base),
+        },
+        "machine": machine_info(),
+        "timing_s": timing,
+        "training": training,
+        "evaluation": evaluation,
+        "compare": report,
+        "per_seed": {
+            label: {
+                "falls_per_bin": o["falls_per_bin"].tolist(),
+                "overrides_per_bin": o["overrides_per_bin"].tolist(),
+                "eval_return": o["eval_return"].tolist(),
+                "eval_falls": o["eval_falls"].tolist(),
+            }
+            for label, o in outs.items()
+        },
+        "_arrays": {
+            "falls": falls,
+            "eval_return": ev_ret,
+            "overrides": {label: o["overrides_per_bin"] for label, o in outs.items()},
+        },
     }
 
 
@@ -494,17 +554,23 @@ def summary(res: dict) -> str:
     bin_steps = res["config"]["BIN_STEPS"]
     for label, t in res["training"].items():
         f, o = t["falls_per_bin"], t["overrides_per_bin"]
-        lines.append(f"{label:7s} falls per {bin_steps} env steps: first {f['bins']} bins {_fmt(f['early'])}, "
-                     f"last {f['bins']} bins {_fmt(f['late'])}; overrides per bin early {_fmt(o['early'], 1)}, "
-                     f"late {_fmt(o['late'], 1)}; cart-out share of falls {t['cart_out_share_of_falls']:.1%}")
+        lines.append(
+            f"{label:7s} falls per {bin_steps} env steps: first {f['bins']} bins {_fmt(f['early'])}, "
+            f"last {f['bins']} bins {_fmt(f['late'])}; overrides per bin early {_fmt(o['early'], 1)}, "
+            f"late {_fmt(o['late'], 1)}; cart-out share of falls {t['cart_out_share_of_falls']:.1%}"
+        )
     ev = res["evaluation"]
     for label in ev["return"]:
-        lines.append(f"{label:7s} final greedy eval WITHOUT reflex: return {_fmt(ev['return'][label], 1)}, "
-                     f"falls {_fmt(ev['falls'][label], 2)}, solved (500) {ev['solved_fraction'][label]:.0%}")
+        lines.append(
+            f"{label:7s} final greedy eval WITHOUT reflex: return {_fmt(ev['return'][label], 1)}, "
+            f"falls {_fmt(ev['falls'][label], 2)}, solved (500) {ev['solved_fraction'][label]:.0%}"
+        )
     for key, what in (("return_vs_ppo", "higher return"), ("falls_vs_ppo", "fewer eval falls")):
         p = ev[key]["probability_of_improvement"]
-        lines.append(f"P(ppo+RI {what} than ppo) = {p['point']:.3f} [{p['lo']:.3f}, {p['hi']:.3f}], "
-                     f"Mann-Whitney p = {ev[key]['mann_whitney']['p_value']:.3g}")
+        lines.append(
+            f"P(ppo+RI {what} than ppo) = {p['point']:.3f} [{p['lo']:.3f}, {p['hi']:.3f}], "
+            f"Mann-Whitney p = {ev[key]['mann_whitney']['p_value']:.3g}"
+        )
     for label, t in res["timing_s"].items():
         lines.append(f"{label:7s} compile {t['compile_s']:.1f} s, run {t['run_s']:.1f} s")
     return "\n".join(lines)
@@ -539,8 +605,11 @@ def main(argv=None) -> int:
     if out.exists() and not out.is_dir():
         p.error(f"--out: {out} exists and is not a directory")
 
-    print(f"ppo_with_reflex: {args.seeds} seeds x {args.timesteps} env steps, threshold {args.threshold} rad, "
-          f"{jax.default_backend()} ({len(jax.devices())} device(s))", flush=True)
+    print(
+        f"ppo_with_reflex: {args.seeds} seeds x {args.timesteps} env steps, threshold {args.threshold} rad, "
+        f"{jax.default_backend()} ({len(jax.devices())} device(s))",
+        flush=True,
+    )
     t0 = time.perf_counter()
     res = experiment(args.seeds, config, seed=args.seed, reps=args.reps)
     arrays = res.pop("_arrays")
@@ -554,13 +623,21 @@ def main(argv=None) -> int:
 
     text = json.dumps(_strict(json.loads(json.dumps(res, default=_np_default))), indent=1, allow_nan=False) + "\n"
     atomic_write(out / "ppo_with_reflex.json", lambda f: f.write(text.encode("utf-8")))
-    md = (f"# PPO on CartPole-v1 with and without the balance reflex\n\n`{' '.join(['python'] + sys.argv)}`\n\n"
-          f"![learning curves](ppo_with_reflex.png)\n\n```\n{text_summary}\n```\n")
+    md = (
+        f"# PPO on CartPole-v1 with and without the balance reflex\n\n`{' '.join(['python'] + sys.argv)}`\n\n"
+        f"![learning curves](ppo_with_reflex.png)\n\n```\n{text_summary}\n```\n"
+    )
     atomic_write(out / "ppo_with_reflex.md", lambda f: f.write(md.encode("utf-8")))
-    plot(out / "ppo_with_reflex.png", arrays["falls"], arrays["eval_return"], arrays["overrides"], config["BIN_STEPS"],
-         args.seeds, args.threshold)
-    print(f"wrote {out / 'ppo_with_reflex.json'}, .md and .png "
-          f"(total {time.perf_counter() - t0:.1f} s)")
+    plot(
+        out / "ppo_with_reflex.png",
+        arrays["falls"],
+        arrays["eval_return"],
+        arrays["overrides"],
+        config["BIN_STEPS"],
+        args.seeds,
+        args.threshold,
+    )
+    print(f"wrote {out / 'ppo_with_reflex.json'}, .md and .png (total {time.perf_counter() - t0:.1f} s)")
     return 0
 
 

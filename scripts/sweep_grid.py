@@ -45,26 +45,37 @@ def main():
     out = Path(args.out)
 
     grid = {args.rate_param: args.rates, args.trace_param: args.traces, args.sustain_param: args.sustains}
-    result = ridax.sweep(args.task, seeds=args.seeds, steps=args.steps, grid=grid, out=out / "sweep",
-                         progress=not args.no_progress)
+    result = ridax.sweep(
+        args.task, seeds=args.seeds, steps=args.steps, grid=grid, out=out / "sweep", progress=not args.no_progress
+    )
     bins = result.load(["collisions_per_bin"])["collisions_per_bin"].astype(np.int64)  # [G, S, B]
     n_bins = bins.shape[-1]
     third = max(n_bins // 3, 1)
     rows = []
     for point, b in zip(result.points, bins):
         mean, lo, hi = mean_ci(b.sum(1) * 100.0 / args.steps)
-        rows.append({**point, "collisions_per_100": float(mean), "ci_lo": float(lo), "ci_hi": float(hi),
-                     "first_third": float(b[:, :third].sum(1).mean()),
-                     "last_third": float(b[:, n_bins - third:].sum(1).mean())})
+        rows.append(
+            {
+                **point,
+                "collisions_per_100": float(mean),
+                "ci_lo": float(lo),
+                "ci_hi": float(hi),
+                "first_third": float(b[:, :third].sum(1).mean()),
+                "last_third": float(b[:, n_bins - third :].sum(1).mean()),
+            }
+        )
     rows.sort(key=lambda r: r["collisions_per_100"])
     names = list(grid)
-    print(f"{args.task}: {len(result.points)} grid points x {args.seeds} seeds x {args.steps} steps "
-          f"({result.directory})")
+    print(
+        f"{args.task}: {len(result.points)} grid points x {args.seeds} seeds x {args.steps} steps ({result.directory})"
+    )
     print("  ".join(f"{n:>22}" for n in names) + "   collisions/100 [95% CI]       first   last third")
     for r in rows:
-        print("  ".join(f"{r[n]:>22}" for n in names) +
-              f"   {r['collisions_per_100']:6.2f} [{r['ci_lo']:6.2f}, {r['ci_hi']:6.2f}]   "
-              f"{r['first_third']:5.2f}   {r['last_third']:5.2f}")
+        print(
+            "  ".join(f"{r[n]:>22}" for n in names)
+            + f"   {r['collisions_per_100']:6.2f} [{r['ci_lo']:6.2f}, {r['ci_hi']:6.2f}]   "
+            f"{r['first_third']:5.2f}   {r['last_third']:5.2f}"
+        )
     out.mkdir(parents=True, exist_ok=True)
     with open(out / "grid.csv", "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=list(rows[0]))

@@ -34,8 +34,12 @@ def main():
         poses = np.asarray(result.poses[0]).astype(int)
         arena = vehicles[name].arena
         args_pic = (arena.walls, poses[:, 0], poses[:, 1], poses[:, 2])
-        playback.save_gif(out / f"{name}.gif", *args_pic, collided=np.asarray(result.collisions[0]),
-                          winner=np.asarray(result.winner[0]))
+        playback.save_gif(
+            out / f"{name}.gif",
+            *args_pic,
+            collided=np.asarray(result.collisions[0]),
+            winner=np.asarray(result.winner[0]),
+        )
         images.append(playback.render_path(*args_pic, collided=np.asarray(result.collisions[0])))
     side = playback.side_by_side(images, list(results))
     side.save(out / "paths_seed0.png")

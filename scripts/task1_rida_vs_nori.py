@@ -34,16 +34,18 @@ def main():
     variants = {}
     for label, task in VARIANTS.items():
         print(f"{label}: ridax.sweep({task!r}, seeds={args.seeds}, steps={args.steps})", flush=True)
-        result = ridax.sweep(task, seeds=args.seeds, steps=args.steps, out=out / "sweeps" / task,
-                             progress=not args.no_progress)
+        result = ridax.sweep(
+            task, seeds=args.seeds, steps=args.steps, out=out / "sweeps" / task, progress=not args.no_progress
+        )
         variants[label] = result.load(["collisions_per_bin"])["collisions_per_bin"][0].astype(np.int64)  # [S, B]
 
     for label, bins in variants.items():
         per_100 = bins.sum(1) * 100.0 / args.steps
-        print(f"{label:<6} collisions/100 steps: mean {per_100.mean():.2f} (sd {per_100.std(ddof=1):.2f}); "
-              f"per 10 steps, first bins {np.round(bins.mean(0)[:5], 2).tolist()}")
-    report = compare.compare_variants(variants, out_dir=out, bin_steps=ridax.tasks.task1().bin_steps,
-                                      reps=args.reps)
+        print(
+            f"{label:<6} collisions/100 steps: mean {per_100.mean():.2f} (sd {per_100.std(ddof=1):.2f}); "
+            f"per 10 steps, first bins {np.round(bins.mean(0)[:5], 2).tolist()}"
+        )
+    report = compare.compare_variants(variants, out_dir=out, bin_steps=ridax.tasks.task1().bin_steps, reps=args.reps)
     print(compare.format_table(report))
     print(f"wrote {out}/report.md, results.csv, results.json, learning_curves.png")
 

@@ -47,16 +47,21 @@ def main():
     print("| jog | reinforce | no-RI's task-2 DA | start | RIDA | no-RI | RIDA / no-RI [95% CI] |")
     print("|---|---|---|---|---|---|---|")
     for jog, reinforce, own_history, start in itertools.product(JOGS, AVOID_REINFORCEMENTS, (False, True), STARTS):
-        _, summary, _ = reports.task3_report(seeds, arena, steps=args.steps, start=STARTS[start], jog=jog,
-                                             reinforce=reinforce, own_history=own_history)
+        _, summary, _ = reports.task3_report(
+            seeds, arena, steps=args.steps, start=STARTS[start], jog=jog, reinforce=reinforce, own_history=own_history
+        )
         summary["readings"]["start_label"] = start
         rows.append(summary)
         ratio, positive = summary["ratio_rida_over_no_ri"], summary["positive_per_10"]
-        print(f"| {jog} | {reinforce} | {'own (no RI)' if own_history else 'RIDA'} | {start} "
-              f"| {positive['RIDA']['mean']:.2f} | {positive['no-RI']['mean']:.2f} "
-              f"| {_fmt(ratio['point'])} [{_fmt(ratio['ci95'][0])}, {_fmt(ratio['ci95'][1])}] |", flush=True)
-    points = np.array([np.inf if r["ratio_rida_over_no_ri"]["point"] is None else r["ratio_rida_over_no_ri"]["point"]
-                       for r in rows])
+        print(
+            f"| {jog} | {reinforce} | {'own (no RI)' if own_history else 'RIDA'} | {start} "
+            f"| {positive['RIDA']['mean']:.2f} | {positive['no-RI']['mean']:.2f} "
+            f"| {_fmt(ratio['point'])} [{_fmt(ratio['ci95'][0])}, {_fmt(ratio['ci95'][1])}] |",
+            flush=True,
+        )
+    points = np.array(
+        [np.inf if r["ratio_rida_over_no_ri"]["point"] is None else r["ratio_rida_over_no_ri"]["point"] for r in rows]
+    )
     print(f"ratios range {points.min():.2f} .. {points.max():.2f} (thesis: about 2)")
     if out is not None:
         out.parent.mkdir(parents=True, exist_ok=True)

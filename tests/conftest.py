@@ -1,4 +1,5 @@
 """Shared fixtures: the thesis arena and task configurations, and their runs, computed once."""
+
 from __future__ import annotations
 
 import pytest
@@ -35,5 +36,6 @@ def no_compiling(monkeypatch):
 
     def refuse(*args, **kwargs):
         raise AssertionError("make_run was reached: validation did not come first")
+
     for name in ("make_run", "_compiled", "_compiled_grid"):
         monkeypatch.setattr(engine, name, refuse)

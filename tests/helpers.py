@@ -1,4 +1,5 @@
 """Shared helpers for the ridax tests: small maps, bitwise comparison, jitted moves."""
+
 from __future__ import annotations
 
 import functools
@@ -34,8 +35,9 @@ def blocked_of(arena: arena_lib.Arena):
 
 
 def leaves_with_paths(tree):
-    return [(jax.tree_util.keystr(path), np.asarray(leaf))
-            for path, leaf in jax.tree_util.tree_flatten_with_path(tree)[0]]
+    return [
+        (jax.tree_util.keystr(path), np.asarray(leaf)) for path, leaf in jax.tree_util.tree_flatten_with_path(tree)[0]
+    ]
 
 
 def assert_trees_bitwise_equal(a, b) -> None:
@@ -48,13 +50,14 @@ def assert_trees_bitwise_equal(a, b) -> None:
 
 def seed_slice(result, index: int):
     """The result of one seed (keeping the seed axis, length 1)."""
-    return jax.tree.map(lambda a: a[index:index + 1], result)
+    return jax.tree.map(lambda a: a[index : index + 1], result)
 
 
 @functools.partial(jax.jit)
 def walk(blocked, row, col, heading, actions):
     """Apply a sequence of actions with ``arena.move``; returns the poses [T + 1, 3] and
     collisions [T]."""
+
     def body(pose, action):
         r, c, h, hit = arena_lib.move(blocked, pose[0], pose[1], pose[2], action)
         new = jnp.stack([r, c, h])
@@ -88,8 +91,9 @@ def assert_physical_trajectory(arena: arena_lib.Arena, poses, winner=None) -> No
     assert (turn[stayed & by_da] == 0).all(), "a blocked move of the DA changed the heading"
     moved = ~stayed
     deltas = arena_lib.DELTAS[heads[..., 1:]]
-    assert (deltas[..., 0][moved] == d_row[moved]).all() and (deltas[..., 1][moved] == d_col[moved]).all(), \
+    assert (deltas[..., 0][moved] == d_row[moved]).all() and (deltas[..., 1][moved] == d_col[moved]).all(), (
         "a move did not go one cell along the new heading"
+    )
 
 
 def run_small(config, seeds=N_SEEDS, steps=STEPS, **kwargs):

@@ -1,4 +1,5 @@
 """ridax.core.arbitration: precedence masking (eqs. 3-2, 3-3, 3-11 .. 3-13) as a pure function over pytree actions."""
+
 from __future__ import annotations
 
 import jax
@@ -14,8 +15,13 @@ from ridax.core.arbitration import arbitrate, inhibitions
 def arbitrate_arrays(da, active, actions, rewards):
     """arbitrate with the p proposals given as arrays with a trailing rank axis."""
     p = np.shape(active)[-1]
-    return arbitrate(da, [Proposal(jnp.asarray(active)[..., k], jnp.asarray(actions)[..., k],
-                                   jnp.asarray(rewards)[..., k]) for k in range(p)])
+    return arbitrate(
+        da,
+        [
+            Proposal(jnp.asarray(active)[..., k], jnp.asarray(actions)[..., k], jnp.asarray(rewards)[..., k])
+            for k in range(p)
+        ],
+    )
 
 
 # Compiled once per shape; op-by-op eager dispatch of many shapes is what would be slow.
@@ -32,8 +38,7 @@ def proposals(draw, min_batch_dims=0):
     da = draw(hnp.arrays(np.int32, batch, elements=st.integers(0, 4)))
     active = draw(hnp.arrays(np.bool_, batch + (p,)))
     actions = draw(hnp.arrays(np.int32, batch + (p,), elements=st.integers(0, 4)))
-    rewards = draw(hnp.arrays(np.float32, batch + (p,),
-                              elements=st.floats(-10, 10, width=32, allow_subnormal=False)))
+    rewards = draw(hnp.arrays(np.float32, batch + (p,), elements=st.floats(-10, 10, width=32, allow_subnormal=False)))
     return da, active, actions, rewards
 
 
@@ -44,7 +49,7 @@ def reference(da, active, actions, rewards):
     inhibited = np.zeros(active.shape, bool)
     for idx in np.ndindex(*batch):
         for k in range(p):
-            inhibited[idx + (k,)] = active[idx][k + 1:].any()
+            inhibited[idx + (k,)] = active[idx][k + 1 :].any()
         top = [k for k in range(p) if active[idx][k]]
         if top:
             k = max(top)
@@ -89,14 +94,18 @@ def test_inhibitions_definition(active):
     got = np.asarray(inhibitions_jit(active))
     expected = np.zeros_like(active)
     for idx in np.ndindex(*active.shape):
-        expected[idx] = active[idx[:-1]][idx[-1] + 1:].any()
+        expected[idx] = active[idx[:-1]][idx[-1] + 1 :].any()
     np.testing.assert_array_equal(got, expected)
 
 
 def test_eager_call_on_plain_arrays_with_batch_axes():
     """No jit needed, and plain Python/NumPy inputs work: two vehicles, three RIs."""
-    result = arbitrate_arrays(np.array([1, 2]), np.array([[True, False, True], [False, False, False]]),
-                       np.array([[0, 3, 4], [1, 1, 1]]), np.array([[-1.0, 2.0, 0.5], [3.0, 3.0, 3.0]]))
+    result = arbitrate_arrays(
+        np.array([1, 2]),
+        np.array([[True, False, True], [False, False, False]]),
+        np.array([[0, 3, 4], [1, 1, 1]]),
+        np.array([[-1.0, 2.0, 0.5], [3.0, 3.0, 3.0]]),
+    )
     np.testing.assert_array_equal(result.winner, [3, 0])
     np.testing.assert_array_equal(result.action, [4, 2])
     np.testing.assert_array_equal(result.reinforcement, [0.5, 0.0])
@@ -110,8 +119,9 @@ def test_agreeing_ri_leaves_the_action_but_sends_its_reinforcement():
 
 
 def test_inactive_ri_reinforcement_never_leaks():
-    result = arbitrate_arrays(jnp.int32(2), jnp.array([False, True, False]), jnp.array([0, 4, 1]),
-                              jnp.array([-5.0, 0.5, 7.0]))
+    result = arbitrate_arrays(
+        jnp.int32(2), jnp.array([False, True, False]), jnp.array([0, 4, 1]), jnp.array([-5.0, 0.5, 7.0])
+    )
     assert int(result.winner) == 2 and int(result.action) == 4 and float(result.reinforcement) == 0.5
     none = arbitrate_arrays(jnp.int32(2), jnp.array([False, False]), jnp.array([0, 4]), jnp.array([-5.0, 7.0]))
     assert int(none.winner) == 0 and int(none.action) == 2 and float(none.reinforcement) == 0.0
@@ -124,18 +134,29 @@ def test_no_reflexes_pass_the_da_action_through():
 
 
 @settings(max_examples=40, deadline=None)
-@given(st.lists(st.tuples(st.booleans(), st.floats(-2, 2, width=32), st.floats(-2, 2, width=32),
-                          st.floats(-1, 1, width=32)), min_size=1, max_size=5),
-       st.floats(-2, 2, width=32), st.floats(-2, 2, width=32))
+@given(
+    st.lists(
+        st.tuples(st.booleans(), st.floats(-2, 2, width=32), st.floats(-2, 2, width=32), st.floats(-1, 1, width=32)),
+        min_size=1,
+        max_size=5,
+    ),
+    st.floats(-2, 2, width=32),
+    st.floats(-2, 2, width=32),
+)
 def test_pytree_actions_two_drive_commands(bids, da_left, da_right):
     """A walker-like action, a pair of signed drive speeds: the highest active RI's pair wins
     whole, never a mix of two RIs' commands."""
     da = (jnp.float32(da_left), jnp.float32(da_right))
-    proposals = [Proposal(jnp.bool_(a), (jnp.float32(lft), jnp.float32(rgt)), jnp.float32(r)) for a, lft, rgt, r in bids]
+    proposals = [
+        Proposal(jnp.bool_(a), (jnp.float32(lft), jnp.float32(rgt)), jnp.float32(r)) for a, lft, rgt, r in bids
+    ]
     result = jax.jit(arbitrate)(da, proposals)
     top = [k for k, bid in enumerate(bids) if bid[0]]
-    want = (bids[top[-1]][1], bids[top[-1]][2], bids[top[-1]][3], len(top) and top[-1] + 1) if top else (
-        da_left, da_right, 0.0, 0)
+    want = (
+        (bids[top[-1]][1], bids[top[-1]][2], bids[top[-1]][3], len(top) and top[-1] + 1)
+        if top
+        else (da_left, da_right, 0.0, 0)
+    )
     got = (float(result.action[0]), float(result.action[1]), float(result.reinforcement), int(result.winner))
     assert got == (np.float32(want[0]), np.float32(want[1]), np.float32(want[2]), want[3])
 

@@ -1,4 +1,5 @@
 """ridax.arena: ASCII maps, the thesis arena, poses, and the five moves of fig. 7-2."""
+
 from __future__ import annotations
 
 import itertools
@@ -19,12 +20,13 @@ F, L, R = ACTIONS.index("F"), ACTIONS.index("L"), ACTIONS.index("R")
 
 # --- parsing -------------------------------------------------------------------------------
 
+
 def test_from_ascii_reads_walls_light_starts_and_skips_comments():
     arena = arena_lib.from_ascii(
         "; a comment line\n"
         "  ; an indented comment\n"
-        "#..S  \n"          # trailing blanks are not cells
-        "\n"                # blank lines are skipped
+        "#..S  \n"  # trailing blanks are not cells
+        "\n"  # blank lines are skipped
         ".L.#\n"
         "S..#\n",
         name="mine",
@@ -32,8 +34,7 @@ def test_from_ascii_reads_walls_light_starts_and_skips_comments():
     assert arena.name == "mine"
     assert arena.shape == (3, 4)
     assert arena.rows == ("#..S", ".L.#", "S..#")
-    np.testing.assert_array_equal(
-        arena.walls, [[1, 0, 0, 0], [0, 0, 0, 1], [0, 0, 0, 1]])
+    np.testing.assert_array_equal(arena.walls, [[1, 0, 0, 0], [0, 0, 0, 1], [0, 0, 0, 1]])
     assert arena.light == (1, 1)
     assert arena.starts == ((0, 3), (2, 0))
     # L and S are free cells
@@ -78,24 +79,30 @@ def test_load_builtin_name_and_file_path(tmp_path, thesis_arena):
     assert arena_lib.load(str(path)).rows == loaded.rows
 
 
-@pytest.mark.parametrize("target, fragment", [
-    ("no_such_arena_name", "no built-in arena"),
-    ("missing_dir/missing.txt", "no map file"),
-])
+@pytest.mark.parametrize(
+    "target, fragment",
+    [
+        ("no_such_arena_name", "no built-in arena"),
+        ("missing_dir/missing.txt", "no map file"),
+    ],
+)
 def test_load_missing_raises(target, fragment):
     with pytest.raises(ValueError, match=fragment):
         arena_lib.load(target)
 
 
-@pytest.mark.parametrize("text, fragment", [
-    ("...\n..\n", "ragged rows: row 1 has 2 cells"),
-    ("..x\n...\n", "unknown character 'x' at row 0, column 2"),
-    ("...\n. .\n", "unknown character ' '"),
-    ("##\n##\n", "no free cell"),
-    ("", "empty"),
-    ("; only a comment\n\n", "empty"),
-    ("L..\n..L\n", "more than one light"),
-])
+@pytest.mark.parametrize(
+    "text, fragment",
+    [
+        ("...\n..\n", "ragged rows: row 1 has 2 cells"),
+        ("..x\n...\n", "unknown character 'x' at row 0, column 2"),
+        ("...\n. .\n", "unknown character ' '"),
+        ("##\n##\n", "no free cell"),
+        ("", "empty"),
+        ("; only a comment\n\n", "empty"),
+        ("L..\n..L\n", "more than one light"),
+    ],
+)
 def test_bad_maps_raise_value_error_naming_the_problem(text, fragment):
     with pytest.raises(ValueError, match=fragment):
         arena_lib.from_ascii(text)
@@ -108,16 +115,20 @@ def test_from_ascii_rejects_non_text():
 
 # --- poses ---------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("pose, fragment", [
-    ((10, 0, 0), "outside the 10 x 10 arena"),
-    ((0, -1, 0), "outside"),
-    ((-1, 3, 0), "outside"),
-    ((3, 5, 0), "inside a wall"),
-    ((3, 2, 8), "heading 8 is not in 0..7"),
-    ((3, 2, -1), "heading -1"),
-    ((3, 2), "a pose is \\(row, col, heading\\)"),
-    ("abc", "a pose is"),
-])
+
+@pytest.mark.parametrize(
+    "pose, fragment",
+    [
+        ((10, 0, 0), "outside the 10 x 10 arena"),
+        ((0, -1, 0), "outside"),
+        ((-1, 3, 0), "outside"),
+        ((3, 5, 0), "inside a wall"),
+        ((3, 2, 8), "heading 8 is not in 0..7"),
+        ((3, 2, -1), "heading -1"),
+        ((3, 2), "a pose is \\(row, col, heading\\)"),
+        ("abc", "a pose is"),
+    ],
+)
 def test_validate_pose_errors_name_the_field(thesis_arena, pose, fragment):
     with pytest.raises(ValueError, match=fragment) as info:
         thesis_arena.validate_pose(pose, field="my_start")
@@ -139,12 +150,17 @@ def test_table_7_1_starts_face_a_free_cell(thesis_arena, start):
 
 # --- moves ---------------------------------------------------------------------------------
 
+
 def test_every_action_turns_then_steps_in_open_space():
     arena = arena_from(*["....."] * 5)
     heading, action = np.meshgrid(np.arange(N_HEADINGS), np.arange(len(ACTIONS)), indexing="ij")
     row, col, new_heading, hit = arena_lib.move(
-        blocked_of(arena), jnp.full(heading.shape, 2), jnp.full(heading.shape, 2),
-        jnp.asarray(heading), jnp.asarray(action))
+        blocked_of(arena),
+        jnp.full(heading.shape, 2),
+        jnp.full(heading.shape, 2),
+        jnp.asarray(heading),
+        jnp.asarray(action),
+    )
     expected_heading = (heading + TURNS[action]) % N_HEADINGS
     np.testing.assert_array_equal(new_heading, expected_heading)
     np.testing.assert_array_equal(row, 2 + DELTAS[expected_heading][..., 0])
@@ -162,13 +178,16 @@ def test_vehicle_cannot_reverse():
         assert back not in reached and (back + 1) % 8 not in reached and (back - 1) % 8 not in reached
 
 
-@pytest.mark.parametrize("pose, action", [
-    ((0, 0, 0), F),      # facing out of the map
-    ((0, 0, 2), L),      # turning left from north faces west, out of the map
-    ((3, 4, 4), F),      # into the central wall
-    ((3, 6, 2), L),      # west into the central wall after a quarter turn
-    ((6, 4, 4), F),      # the wall's lowest cell
-])
+@pytest.mark.parametrize(
+    "pose, action",
+    [
+        ((0, 0, 0), F),  # facing out of the map
+        ((0, 0, 2), L),  # turning left from north faces west, out of the map
+        ((3, 4, 4), F),  # into the central wall
+        ((3, 6, 2), L),  # west into the central wall after a quarter turn
+        ((6, 4, 4), F),  # the wall's lowest cell
+    ],
+)
 def test_blocked_move_keeps_cell_and_heading_and_reports_collision(thesis_arena, pose, action):
     row, col, heading, hit = arena_lib.move(blocked_of(thesis_arena), *pose, action)
     assert bool(hit)
@@ -227,16 +246,20 @@ def test_walk_never_enters_a_wall_or_leaves_the_map(data):
 
 def test_all_pose_action_pairs_in_thesis_arena_stay_free(thesis_arena):
     """Exhaustive single steps: from every free pose, every action lands on a free cell."""
-    free = [(r, c, h) for r, c in itertools.product(range(10), range(10)) if thesis_arena.is_free(r, c)
-            for h in range(N_HEADINGS)]
+    free = [
+        (r, c, h)
+        for r, c in itertools.product(range(10), range(10))
+        if thesis_arena.is_free(r, c)
+        for h in range(N_HEADINGS)
+    ]
     pose = np.array(free, np.int32)
     for action in range(len(ACTIONS)):
-        row, col, heading, hit = arena_lib.move(blocked_of(thesis_arena), pose[:, 0], pose[:, 1], pose[:, 2],
-                                                jnp.full(len(pose), action))
+        row, col, heading, hit = arena_lib.move(
+            blocked_of(thesis_arena), pose[:, 0], pose[:, 1], pose[:, 2], jnp.full(len(pose), action)
+        )
         row, col = np.asarray(row), np.asarray(col)
         assert all(thesis_arena.is_free(r, c) for r, c in zip(row, col))
         # a move is blocked iff the target cell along the turned heading is wall or outside
         turned = (pose[:, 2] + TURNS[action]) % N_HEADINGS
-        target_free = [thesis_arena.is_free(r + DELTAS[t][0], c + DELTAS[t][1])
-                       for (r, c, _), t in zip(pose, turned)]
+        target_free = [thesis_arena.is_free(r + DELTAS[t][0], c + DELTAS[t][1]) for (r, c, _), t in zip(pose, turned)]
         np.testing.assert_array_equal(np.asarray(hit), ~np.array(target_free))

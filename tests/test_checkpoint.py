@@ -1,4 +1,5 @@
 """Tests for ridax.checkpoint: bitwise round trips, every refusal, atomic writes."""
+
 from __future__ import annotations
 
 import io
@@ -39,10 +40,14 @@ class State:
 def make_state(offset: float = 0.0) -> State:
     k = jax.random.split(jax.random.PRNGKey(0), 4)
     return State(
-        params=Params(w=jax.random.normal(k[0], (SEEDS, 3, 5)) + offset,
-                      b=jax.random.normal(k[1], (SEEDS, 5)).astype(jnp.bfloat16)),
-        extra={"mask": jax.random.bernoulli(k[2], 0.5, (SEEDS, 7)),
-               "hist": (jnp.arange(SEEDS * 2, dtype=jnp.int32).reshape(SEEDS, 2), jnp.zeros((SEEDS,), jnp.uint8))},
+        params=Params(
+            w=jax.random.normal(k[0], (SEEDS, 3, 5)) + offset,
+            b=jax.random.normal(k[1], (SEEDS, 5)).astype(jnp.bfloat16),
+        ),
+        extra={
+            "mask": jax.random.bernoulli(k[2], 0.5, (SEEDS, 7)),
+            "hist": (jnp.arange(SEEDS * 2, dtype=jnp.int32).reshape(SEEDS, 2), jnp.zeros((SEEDS,), jnp.uint8)),
+        },
         step=jnp.full((SEEDS,), 17, jnp.int32),
         key=jax.random.split(k[3], SEEDS),  # legacy uint32 keys
     )
@@ -167,6 +172,7 @@ def _edit_header(path: Path, **changes) -> None:
         h = json.loads(a.tobytes())
         h.update(changes)
         return np.frombuffer(json.dumps(h).encode(), np.uint8)
+
     _rewrite(path, edit)
 
 
@@ -221,15 +227,20 @@ def test_template_keys_differ(saved):
 def test_shape_mismatch(saved):
     path, state = saved
     like = state.replace(params=state.params.replace(w=jnp.zeros((SEEDS, 3, 6))))
-    with pytest.raises(CheckpointError, match=r"shape mismatch for leaf \.params\.w: stored \(4, 3, 5\), "
-                                              r"template expects \(4, 3, 6\)"):
+    with pytest.raises(
+        CheckpointError,
+        match=r"shape mismatch for leaf \.params\.w: stored \(4, 3, 5\), "
+        r"template expects \(4, 3, 6\)",
+    ):
         checkpoint.load(path, like=like)
 
 
 def test_dtype_mismatch(saved):
     path, state = saved
     like = state.replace(step=jax.ShapeDtypeStruct((SEEDS,), jnp.float32))
-    with pytest.raises(CheckpointError, match=r"dtype mismatch for leaf \.step: stored int32, template expects float32"):
+    with pytest.raises(
+        CheckpointError, match=r"dtype mismatch for leaf \.step: stored int32, template expects float32"
+    ):
         checkpoint.load(path, like=like)
 
 
@@ -277,8 +288,18 @@ def test_atomic_old_file_survives_crash(tmp_path, monkeypatch):
 
 
 # ---------------------------------------------------------------------------- property
-DTYPES = [np.float32, np.float16, jnp.bfloat16, np.int8, np.int16, np.int32, np.uint8, np.uint32,
-          np.complex64, np.bool_]
+DTYPES = [
+    np.float32,
+    np.float16,
+    jnp.bfloat16,
+    np.int8,
+    np.int16,
+    np.int32,
+    np.uint8,
+    np.uint32,
+    np.complex64,
+    np.bool_,
+]
 
 
 @st.composite
@@ -293,12 +314,17 @@ def leaves(draw):
 
 
 @settings(max_examples=30, deadline=None)
-@given(tree=st.dictionaries(st.text("abcxyz_", min_size=1, max_size=4), leaves(), min_size=1, max_size=4),
-       nested=st.booleans())
+@given(
+    tree=st.dictionaries(st.text("abcxyz_", min_size=1, max_size=4), leaves(), min_size=1, max_size=4),
+    nested=st.booleans(),
+)
 def test_round_trip_property(tree, nested):
     tree = {"outer": [tree, {"z": jnp.float32(1.5)}]} if nested else tree
     with tempfile.TemporaryDirectory() as d:
         path = checkpoint.save(Path(d) / "p", tree, {"n": 1})
-        loaded, meta = checkpoint.load(path, like=jax.tree_util.tree_map(
-            lambda x: jax.ShapeDtypeStruct(np.shape(x), np.asarray(x).dtype), tree), expect={"n": 1})
+        loaded, meta = checkpoint.load(
+            path,
+            like=jax.tree_util.tree_map(lambda x: jax.ShapeDtypeStruct(np.shape(x), np.asarray(x).dtype), tree),
+            expect={"n": 1},
+        )
     assert_bitwise_equal(loaded, tree)

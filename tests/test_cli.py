@@ -21,8 +21,10 @@ def test_out_holds_the_summary_arrays_gifs_and_curves(tmp_path, capsys):
     code, _, err = run_cli(ARGS + ["--out", str(out)], capsys)
     assert code == 0, err
     names = sorted(p.name for p in out.iterdir())
-    assert names == sorted(["summary.json", "collisions_per_10.png"]
-                           + [f"{v}{ext}" for v in ("RIDA", "RI-only", "DA-only") for ext in (".npz", "_seed0.gif")])
+    assert names == sorted(
+        ["summary.json", "collisions_per_10.png"]
+        + [f"{v}{ext}" for v in ("RIDA", "RI-only", "DA-only") for ext in (".npz", "_seed0.gif")]
+    )
     summary = json.loads((out / "summary.json").read_text())
     assert summary["seeds"] == 3 and set(summary["variants"]) == {"RIDA", "RI-only", "DA-only"}
     with np.load(out / "RIDA.npz") as arrays:
@@ -42,12 +44,15 @@ def test_a_saved_da_starts_the_next_run(tmp_path, capsys):
         assert np.array_equal(a["poses"], b["poses"])  # no DA to load
 
 
-@pytest.mark.parametrize("extra,field", [
-    (["--seeds", "0"], "--seeds"),
-    (["--steps", "0"], "--steps"),
-    (["--sustain", "0"], "sustain"),
-    (["--load-da", "missing.npz"], "missing.npz"),
-])
+@pytest.mark.parametrize(
+    "extra,field",
+    [
+        (["--seeds", "0"], "--seeds"),
+        (["--steps", "0"], "--steps"),
+        (["--sustain", "0"], "sustain"),
+        (["--load-da", "missing.npz"], "missing.npz"),
+    ],
+)
 def test_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path, capsys, extra, field):
     out = tmp_path / "out"
     code, _, err = run_cli(ARGS + extra + ["--out", str(out)], capsys)
@@ -55,10 +60,13 @@ def test_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path, capsys, extra
     assert not out.exists() and list(tmp_path.iterdir()) == []
 
 
-@pytest.mark.parametrize("argv,field", [
-    (["run", "task1", "--no-ri", "--sustain", "3"], "--sustain"),
-    (["run", "task1", "--save-da", "same", "--out", "same"], "--save-da"),
-])
+@pytest.mark.parametrize(
+    "argv,field",
+    [
+        (["run", "task1", "--no-ri", "--sustain", "3"], "--sustain"),
+        (["run", "task1", "--save-da", "same", "--out", "same"], "--save-da"),
+    ],
+)
 def test_contradictory_flags_are_refused(tmp_path, capsys, monkeypatch, argv, field):
     monkeypatch.chdir(tmp_path)
     code, _, err = run_cli(argv + ["--seeds", "2"], capsys)
@@ -95,7 +103,20 @@ def test_a_200_step_task2_da_starts_task3(tmp_path, capsys):
     code, out, err = run_cli(["run", "task2", "--seeds", "3", "--steps", "200", "--save-da", str(path)], capsys)
     assert code == 0, err
     assert "task2 200 steps" in out
-    code, out, err = run_cli(["run", "task3", "--seeds", "3", "--steps", "20", "--load-da", str(path),
-                              "--save-da", str(tmp_path / "task3.npz")], capsys)
+    code, out, err = run_cli(
+        [
+            "run",
+            "task3",
+            "--seeds",
+            "3",
+            "--steps",
+            "20",
+            "--load-da",
+            str(path),
+            "--save-da",
+            str(tmp_path / "task3.npz"),
+        ],
+        capsys,
+    )
     assert code == 0, err
     assert "(task2 200 steps)" in out and "task2 200 steps, then task3 20 steps" in out

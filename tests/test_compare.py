@@ -1,6 +1,7 @@
 """Tests for ridax.compare and `ridax compare`: the numbers are those of ridax.stats / scipy, the
 pairwise direction is right, the files are written and readable, and bad input is one line on
 stderr, exit status 2 and nothing written."""
+
 from __future__ import annotations
 
 import csv
@@ -16,8 +17,7 @@ from PIL import Image
 import ridax
 from ridax import stats
 from ridax.cli import main
-from ridax.compare import (MEASURES, compare_variants, format_table, variants_from_run,
-                           variants_from_sweeps)
+from ridax.compare import MEASURES, compare_variants, format_table, variants_from_run, variants_from_sweeps
 from ridax.store import SweepStore
 
 REPS = 200
@@ -121,8 +121,10 @@ def test_deterministic_and_independent_of_order(data, report):
     assert list(reordered["variants"]) == ["flat", "mid", "fast"]
     assert reordered["measures"] == report["measures"]  # sub-seeds follow the labels, not the order
     other = compare_variants(data, reps=REPS, seed=4)
-    assert other["measures"]["total"]["variants"]["fast"]["mean_boot_ci"] != \
-        report["measures"]["total"]["variants"]["fast"]["mean_boot_ci"]
+    assert (
+        other["measures"]["total"]["variants"]["fast"]["mean_boot_ci"]
+        != report["measures"]["total"]["variants"]["fast"]["mean_boot_ci"]
+    )
 
 
 def test_report_is_json_able(report):
@@ -146,18 +148,21 @@ def test_degenerate_samples(tmp_path):
     assert "inf" in format_table(diff)
 
 
-@pytest.mark.parametrize("variants, kw, match", [
-    ({"a": np.zeros((4, 3), int)}, {}, "at least two"),
-    ({}, {}, "at least two"),
-    ({"a": np.zeros((4, 3), int), "b": np.zeros((4, 4), int)}, {}, "same number of steps"),
-    ({"a": np.zeros((1, 3), int), "b": np.zeros((4, 3), int)}, {}, "at least 2 seeds"),
-    ({"a": np.zeros((4, 3), int), "b": -np.ones((4, 3), int)}, {}, "non-negative"),
-    ({"a": np.zeros((4, 3), int), "b": np.full((4, 3), 0.5)}, {}, "whole numbers"),
-    ({"a": np.zeros(4, int), "b": np.zeros(4, int)}, {}, "shape"),
-    ({"a": np.zeros((4, 3), int), "b": np.zeros((4, 3), int)}, {"baseline": "c"}, "baseline"),
-    ({"a": np.zeros((4, 3), int), "b": np.zeros((4, 3), int)}, {"reps": 0}, "reps"),
-    ({"a": np.zeros((4, 3), int), "b": np.zeros((4, 3), int)}, {"window_bins": 0}, "window_bins"),
-])
+@pytest.mark.parametrize(
+    "variants, kw, match",
+    [
+        ({"a": np.zeros((4, 3), int)}, {}, "at least two"),
+        ({}, {}, "at least two"),
+        ({"a": np.zeros((4, 3), int), "b": np.zeros((4, 4), int)}, {}, "same number of steps"),
+        ({"a": np.zeros((1, 3), int), "b": np.zeros((4, 3), int)}, {}, "at least 2 seeds"),
+        ({"a": np.zeros((4, 3), int), "b": -np.ones((4, 3), int)}, {}, "non-negative"),
+        ({"a": np.zeros((4, 3), int), "b": np.full((4, 3), 0.5)}, {}, "whole numbers"),
+        ({"a": np.zeros(4, int), "b": np.zeros(4, int)}, {}, "shape"),
+        ({"a": np.zeros((4, 3), int), "b": np.zeros((4, 3), int)}, {"baseline": "c"}, "baseline"),
+        ({"a": np.zeros((4, 3), int), "b": np.zeros((4, 3), int)}, {"reps": 0}, "reps"),
+        ({"a": np.zeros((4, 3), int), "b": np.zeros((4, 3), int)}, {"window_bins": 0}, "window_bins"),
+    ],
+)
 def test_bad_input_raises_and_writes_nothing(tmp_path, variants, kw, match):
     out = tmp_path / "out"
     with pytest.raises(ValueError, match=match):
@@ -225,12 +230,15 @@ def test_variants_from_run(two_tasks):
     assert report["measures"]["total"]["variants"]["task1"]["n"] == 16
 
 
-@pytest.mark.parametrize("names, seeds, match", [
-    (["task1", "nope"], 4, "unknown task 'nope'"),
-    (["task1"], 4, "at least two"),
-    (["task1", "task1"], 4, "once"),
-    (["task0", "task1"], 1, "at least 2 seeds"),
-])
+@pytest.mark.parametrize(
+    "names, seeds, match",
+    [
+        (["task1", "nope"], 4, "unknown task 'nope'"),
+        (["task1"], 4, "at least two"),
+        (["task1", "task1"], 4, "once"),
+        (["task0", "task1"], 1, "at least 2 seeds"),
+    ],
+)
 def test_variants_from_run_rejects(names, seeds, match):
     with pytest.raises(ValueError, match=match):
         variants_from_run(names, seeds, 20)
@@ -243,10 +251,12 @@ def sweeps(tmp_path_factory):
     from ridax.sweep import sweep
 
     root = tmp_path_factory.mktemp("sweeps")
-    sweep("task0", seeds=16, steps=30, grid={"collision.sustain": [1, 2]}, out=root / "two", chunk_seeds=6,
-          progress=False)
-    sweep("task0", seeds=16, steps=30, grid={"collision.sustain": [2]}, out=root / "one", chunk_seeds=16,
-          progress=False)
+    sweep(
+        "task0", seeds=16, steps=30, grid={"collision.sustain": [1, 2]}, out=root / "two", chunk_seeds=6, progress=False
+    )
+    sweep(
+        "task0", seeds=16, steps=30, grid={"collision.sustain": [2]}, out=root / "one", chunk_seeds=16, progress=False
+    )
     return root
 
 
@@ -295,8 +305,19 @@ def test_cli_tasks_success(tmp_path, capsys, two_tasks):
 
 def test_cli_sweeps_success(tmp_path, capsys, sweeps):
     out = tmp_path / "cmp"
-    rc = main(["compare", "--sweeps", str(sweeps / "two"), "--reps", "30", "--baseline",
-               "task0[collision.sustain=2]", "--out", str(out)])
+    rc = main(
+        [
+            "compare",
+            "--sweeps",
+            str(sweeps / "two"),
+            "--reps",
+            "30",
+            "--baseline",
+            "task0[collision.sustain=2]",
+            "--out",
+            str(out),
+        ]
+    )
     captured = capsys.readouterr()
     assert rc == 0, captured.err
     assert {p.name for p in out.iterdir()} == FILES
@@ -314,20 +335,23 @@ def _tampered_sweep(root, tmp_path):
     return ["--sweeps", str(tmp_path / "tampered")]
 
 
-@pytest.mark.parametrize("args, match", [
-    (lambda s, t: ["nope", "task1", "--seeds", "4"], "unknown task"),
-    (lambda s, t: ["task1", "--seeds", "4"], "at least two"),
-    (lambda s, t: ["task1", "task1", "--seeds", "4"], "once"),
-    (lambda s, t: ["task0", "task1", "--seeds", "1"], "--seeds"),
-    (lambda s, t: ["task0", "task1", "--seeds", "4", "--baseline", "task9"], "--baseline"),
-    (lambda s, t: ["task0", "task1", "--seeds", "4", "--reps", "0"], "--reps"),
-    (lambda s, t: [], "two or more"),
-    (lambda s, t: ["task0", "--sweeps", str(s / "two")], "not both"),
-    (lambda s, t: ["--sweeps", str(t / "missing")], "holds no sweep"),
-    (_tampered_sweep, "corrupted"),
-    (lambda s, t: ["--sweeps", str(s / "one")], "at least two"),
-    (lambda s, t: ["--sweeps", str(s / "two"), "--baseline", "task0"], "baseline"),
-])
+@pytest.mark.parametrize(
+    "args, match",
+    [
+        (lambda s, t: ["nope", "task1", "--seeds", "4"], "unknown task"),
+        (lambda s, t: ["task1", "--seeds", "4"], "at least two"),
+        (lambda s, t: ["task1", "task1", "--seeds", "4"], "once"),
+        (lambda s, t: ["task0", "task1", "--seeds", "1"], "--seeds"),
+        (lambda s, t: ["task0", "task1", "--seeds", "4", "--baseline", "task9"], "--baseline"),
+        (lambda s, t: ["task0", "task1", "--seeds", "4", "--reps", "0"], "--reps"),
+        (lambda s, t: [], "two or more"),
+        (lambda s, t: ["task0", "--sweeps", str(s / "two")], "not both"),
+        (lambda s, t: ["--sweeps", str(t / "missing")], "holds no sweep"),
+        (_tampered_sweep, "corrupted"),
+        (lambda s, t: ["--sweeps", str(s / "one")], "at least two"),
+        (lambda s, t: ["--sweeps", str(s / "two"), "--baseline", "task0"], "baseline"),
+    ],
+)
 def test_cli_errors(tmp_path, capsys, sweeps, args, match):
     out = tmp_path / "out"
     argv = ["compare", *args(sweeps, tmp_path), "--out", str(out)]

@@ -1,4 +1,5 @@
 """ridax.core: the cascade, the RIDA step and reflex validation, on no world in particular."""
+
 from __future__ import annotations
 
 import jax
@@ -15,9 +16,12 @@ from ridax.reflexes import CollisionReflex, from_function
 
 def _override_when(threshold, rank, to):
     """A stateless RI over a float action: active when below's first entry exceeds threshold."""
+
     def fn(params, senses, below, u):
-        return Proposal(active=below[0] > threshold, action=jnp.full(2, to, jnp.float32),
-                        reinforcement=jnp.float32(-rank))
+        return Proposal(
+            active=below[0] > threshold, action=jnp.full(2, to, jnp.float32), reinforcement=jnp.float32(-rank)
+        )
+
     return from_function(f"ri{rank}", rank=rank, fn=fn)
 
 
@@ -26,8 +30,9 @@ def test_each_ri_sees_the_action_from_below():
     ri1 = _override_when(0.5, 1, 2.0)  # phi_DA 1.0 > 0.5: RI_1 proposes 2.0
     ri2 = _override_when(1.5, 2, -3.0)  # only RI_1's 2.0 exceeds 1.5
     senses, da = {}, jnp.array([1.0, 1.0])
-    proposals, _, _ = core.cascade((ri1, ri2), ({}, {}), (ri1.init(), ri2.init()), senses, da,
-                                   (jnp.zeros(0), jnp.zeros(0)))
+    proposals, _, _ = core.cascade(
+        (ri1, ri2), ({}, {}), (ri1.init(), ri2.init()), senses, da, (jnp.zeros(0), jnp.zeros(0))
+    )
     assert bool(proposals[0].active) and bool(proposals[1].active)
     decision, _ = core.decide((ri1, ri2), ({}, {}), (ri1.init(), ri2.init()), senses, da, (jnp.zeros(0),) * 2)
     np.testing.assert_array_equal(decision.action, [-3.0, -3.0])
@@ -50,8 +55,7 @@ def test_probe_senses_test_the_action_from_below():
         return Proposal(active=senses["touch"], action=jnp.int32(0), reinforcement=jnp.float32(-1.0))
 
     ris = (from_function("push", 1, pusher), from_function("guard", 2, guard))
-    decision, _ = core.decide(ris, ({}, {}), tuple(r.init() for r in ris), {}, jnp.int32(1), (jnp.zeros(0),) * 2,
-                              probe)
+    decision, _ = core.decide(ris, ({}, {}), tuple(r.init() for r in ris), {}, jnp.int32(1), (jnp.zeros(0),) * 2, probe)
     assert [int(a) for a in seen] == [1, 4]  # RI_1 probed phi_DA, RI_2 probed RI_1's action
     assert int(decision.action) == 0 and int(decision.winner) == 2
     assert [bool(p["touch"]) for p in decision.probes] == [False, True]
@@ -89,8 +93,9 @@ def test_rida_step_routes_one_reinforcement_and_the_teacher_back_to_the_da():
     state = core.init_state(learner.init({}, 0, None), (ri.init(),), jnp.int32(0))
     rewards, winners = [], []
     for t in range(6):
-        decision, state = core.rida_step(learner, (ri,), {}, ({},), state, jnp.zeros(1), {}, jnp.zeros(0),
-                                         (jnp.zeros(0),))
+        decision, state = core.rida_step(
+            learner, (ri,), {}, ({},), state, jnp.zeros(1), {}, jnp.zeros(0), (jnp.zeros(0),)
+        )
         winners.append(int(decision.winner))
         state = core.reinforce(state, decision, reward=jnp.float32(0.5))  # the world's reward for the DA's move
         rewards.append(float(state.reinforcement))
@@ -110,7 +115,9 @@ def test_check_reflexes_sorts_by_rank_and_refuses_clashes(ranks, data):
     assert [r.rank for r in ordered] == sorted(ranks)
     clash = data.draw(st.sampled_from(ranks))
     with pytest.raises(ValueError, match="share rank"):
-        core.check_reflexes(ris + (CollisionReflex(rank=clash, name="again"),), spec, jax.ShapeDtypeStruct((), jnp.int32))
+        core.check_reflexes(
+            ris + (CollisionReflex(rank=clash, name="again"),), spec, jax.ShapeDtypeStruct((), jnp.int32)
+        )
 
 
 def test_check_reflexes_names_a_reflex_with_the_wrong_action_structure():

@@ -1,5 +1,6 @@
 """ridax inside a user's own program: make_run and the per-vehicle step nest in the caller's
 jit, vmap and scan, and ridax.jit keeps every seed's results independent of the batch."""
+
 from __future__ import annotations
 
 import jax
@@ -52,8 +53,13 @@ def test_make_run_nests_in_a_users_jit_and_vmap():
 
     means = users_program(seeds, jnp.array([0.1, 0.5], jnp.float32))
     assert means.shape == (2,)
-    slow = ridax.run(config, seeds=8, steps=STEPS, record="bins",
-                     params=config.params().replace(learner=config.params().learner.replace(action_rate=jnp.float32(0.1))))
+    slow = ridax.run(
+        config,
+        seeds=8,
+        steps=STEPS,
+        record="bins",
+        params=config.params().replace(learner=config.params().learner.replace(action_rate=jnp.float32(0.1))),
+    )
     np.testing.assert_allclose(means[0], np.asarray(slow.total_collisions).mean(), rtol=0, atol=1e-6)
 
 
@@ -63,8 +69,8 @@ def test_a_seeds_result_does_not_depend_on_the_batch_through_ridax_jit():
     seeds = np.arange(256, dtype=np.uint32)
     big = run_fn(jnp.asarray(seeds), config.params())
     for i in (0, 77, 255):
-        one = run_fn(jnp.asarray(seeds[i:i + 1]), config.params())
-        assert_trees_bitwise_equal(jax.tree.map(lambda a: a[i:i + 1], big), one)
+        one = run_fn(jnp.asarray(seeds[i : i + 1]), config.params())
+        assert_trees_bitwise_equal(jax.tree.map(lambda a: a[i : i + 1], big), one)
 
 
 def test_make_run_defaults_to_the_tasks_protocol_length():

@@ -1,4 +1,5 @@
 """ridax.engine: results, determinism, batch independence, sharding, grids, and validation."""
+
 from __future__ import annotations
 
 import math
@@ -19,8 +20,18 @@ from ridax import engine
 from ridax.learners import RRNN
 from ridax.reflexes import CollisionReflex
 
-from helpers import (BIN_LENGTHS, N_BINS, N_SEEDS, STEPS, arena_from, arena_from_walls,
-                     assert_physical_trajectory, assert_trees_bitwise_equal, run_small, seed_slice)
+from helpers import (
+    BIN_LENGTHS,
+    N_BINS,
+    N_SEEDS,
+    STEPS,
+    arena_from,
+    arena_from_walls,
+    assert_physical_trajectory,
+    assert_trees_bitwise_equal,
+    run_small,
+    seed_slice,
+)
 
 REPO = Path(__file__).resolve().parents[1]
 BIN_FIELDS = ("collisions_per_bin", "control_per_bin", "positive_per_bin", "negative_per_bin")
@@ -35,13 +46,18 @@ def bin_sums(per_step):
 
 # --- results ------------------------------------------------------------------------------
 
+
 def test_full_record_shapes_and_dtypes(task1_full, task1_config):
     r = task1_full
     expected = {
-        "seeds": ((N_SEEDS,), np.uint32), "collisions_per_bin": ((N_SEEDS, N_BINS), np.int32),
-        "control_per_bin": ((N_SEEDS, N_BINS, 2), np.int32), "positive_per_bin": ((N_SEEDS, N_BINS), np.int32),
-        "negative_per_bin": ((N_SEEDS, N_BINS), np.int32), "collisions": ((N_SEEDS, STEPS), np.bool_),
-        "winner": ((N_SEEDS, STEPS), np.int8), "reinforcement": ((N_SEEDS, STEPS), np.float32),
+        "seeds": ((N_SEEDS,), np.uint32),
+        "collisions_per_bin": ((N_SEEDS, N_BINS), np.int32),
+        "control_per_bin": ((N_SEEDS, N_BINS, 2), np.int32),
+        "positive_per_bin": ((N_SEEDS, N_BINS), np.int32),
+        "negative_per_bin": ((N_SEEDS, N_BINS), np.int32),
+        "collisions": ((N_SEEDS, STEPS), np.bool_),
+        "winner": ((N_SEEDS, STEPS), np.int8),
+        "reinforcement": ((N_SEEDS, STEPS), np.float32),
         "poses": ((N_SEEDS, STEPS + 1, 3), np.int8),
     }
     for name, (shape, dtype) in expected.items():
@@ -103,6 +119,7 @@ def test_da_only_vehicle_never_hands_over_control():
 
 
 # --- reproducibility -----------------------------------------------------------------------
+
 
 def test_same_seeds_twice_give_identical_results(task1_config, task1_full):
     assert_trees_bitwise_equal(run_small(task1_config), task1_full)
@@ -173,24 +190,40 @@ SHARDING_SCRIPT = textwrap.dedent("""
 
 
 def test_sharding_over_two_devices_is_bit_identical_to_one():
-    env = dict(os.environ, JAX_PLATFORMS="cpu",
-               XLA_FLAGS=(os.environ.get("XLA_FLAGS", "") + " --xla_force_host_platform_device_count=2").strip())
-    proc = subprocess.run([sys.executable, "-c", SHARDING_SCRIPT], cwd=REPO, env=env,
-                          capture_output=True, text=True, timeout=300)
+    env = dict(
+        os.environ,
+        JAX_PLATFORMS="cpu",
+        XLA_FLAGS=(os.environ.get("XLA_FLAGS", "") + " --xla_force_host_platform_device_count=2").strip(),
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", SHARDING_SCRIPT], cwd=REPO, env=env, capture_output=True, text=True, timeout=300
+    )
     assert proc.returncode == 0, proc.stderr[-4000:]
     assert "SHARDED-OK" in proc.stdout
 
 
 # --- validation ----------------------------------------------------------------------------
 
-@pytest.mark.parametrize("kwargs, field", [
-    ({"seeds": 0}, "seeds"), ({"seeds": -3}, "seeds"), ({"seeds": 2.5}, "seeds"),
-    ({"seeds": True}, "seeds"), ({"seeds": [1.5, 2.0]}, "seeds"), ({"seeds": []}, "seeds"),
-    ({"seeds": [[1, 2]]}, "seeds"), ({"seeds": [-1, 2]}, "seeds"), ({"seeds": [2**32]}, "seeds"),
-    ({"seeds": 2**32 + 1}, "seeds"),
-    ({"steps": 0}, "steps"), ({"steps": -5}, "steps"), ({"steps": 2.5}, "steps"),
-    ({"record": "everything"}, "record"),
-])
+
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [
+        ({"seeds": 0}, "seeds"),
+        ({"seeds": -3}, "seeds"),
+        ({"seeds": 2.5}, "seeds"),
+        ({"seeds": True}, "seeds"),
+        ({"seeds": [1.5, 2.0]}, "seeds"),
+        ({"seeds": []}, "seeds"),
+        ({"seeds": [[1, 2]]}, "seeds"),
+        ({"seeds": [-1, 2]}, "seeds"),
+        ({"seeds": [2**32]}, "seeds"),
+        ({"seeds": 2**32 + 1}, "seeds"),
+        ({"steps": 0}, "steps"),
+        ({"steps": -5}, "steps"),
+        ({"steps": 2.5}, "steps"),
+        ({"record": "everything"}, "record"),
+    ],
+)
 def test_bad_run_arguments_raise_before_compiling(task1_config, no_compiling, kwargs, field):
     kwargs = {"seeds": 2, "steps": 5, **kwargs}
     with pytest.raises(ValueError, match=f"^{field}"):
@@ -272,8 +305,9 @@ def test_recorded_poses_never_enter_a_wall_in_random_arenas(flat_walls):
     walls = np.array(flat_walls).reshape(4, 5)
     walls[0, 0] = False  # at least one free cell
     arena = arena_from_walls(walls)
-    config = ridax.VehicleConfig(name="random", arena=arena, learner=RRNN(features=6),
-                                 reflexes=(CollisionReflex(),), start=None)
+    config = ridax.VehicleConfig(
+        name="random", arena=arena, learner=RRNN(features=6), reflexes=(CollisionReflex(),), start=None
+    )
     r = ridax.run(config, seeds=N_SEEDS, steps=STEPS)
     assert_physical_trajectory(arena, r.poses, r.winner)
 

@@ -1,4 +1,5 @@
 """ridax.ArenaEnv: the grid arena speaks gymnax's protocol, so a PureJaxRL-style loop drives it."""
+
 from __future__ import annotations
 
 import jax
@@ -17,6 +18,7 @@ def env():
 
 def _rollout(env, params, n_envs, steps, seed):
     """jit(vmap(scan)): a random policy, the shape of a PureJaxRL rollout."""
+
     def one(key):
         key_reset, key_run = jax.random.split(key)
         obs, state = env.reset(key_reset, params)
@@ -70,7 +72,8 @@ def test_rollouts_are_deterministic_and_batch_independent(env):
 def test_random_starts_come_from_the_key():
     env = ridax.ArenaEnv(ridax.tasks.task1().replace(start=None))
     starts = jax.vmap(lambda k: env.reset(k, env.default_params)[1].pose.as_array())(
-        jax.random.split(jax.random.key(0), 64))
+        jax.random.split(jax.random.key(0), 64)
+    )
     assert len({tuple(s) for s in np.asarray(starts)}) > 20
     free = ~ridax.arena.thesis().walls
     assert free[np.asarray(starts)[:, 0], np.asarray(starts)[:, 1]].all()

@@ -1,6 +1,7 @@
 """Regression: every task's results, the compare report and a sweep's arrays are bit-identical
 to the fixtures recorded from the engine before the RIDA core moved out of it
 (``tests/fixtures/record.py`` says which fields were renamed or removed, and why)."""
+
 from __future__ import annotations
 
 import importlib.util

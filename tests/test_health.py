@@ -1,5 +1,6 @@
 """Numeric health: a seed whose DA goes NaN or inf is flagged, stops, and is never averaged in
 as a good performer; known-divergent settings warn before running."""
+
 from __future__ import annotations
 
 import warnings
@@ -29,8 +30,7 @@ def printed():
 def test_the_defaults_stay_finite(name):
     with warnings.catch_warnings():
         warnings.simplefilter("error", DivergenceWarning)  # the defaults warn about nothing
-        result = ridax.run(tasks.get(name), seeds=16, steps=300 if name.startswith("task2") else None,
-                           record="bins")
+        result = ridax.run(tasks.get(name), seeds=16, steps=300 if name.startswith("task2") else None, record="bins")
     assert np.asarray(result.finite).all()
     assert all(np.isfinite(np.asarray(leaf)).all() for leaf in jax.tree.leaves(result.final.learner))
 
@@ -52,7 +52,7 @@ def test_a_nonfinite_vehicle_stops_and_counts_for_nothing(printed):
     collisions, reinforcement = np.asarray(result.collisions), np.asarray(result.reinforcement)
     for s in np.flatnonzero(at >= 0):
         after = slice(at[s] - 1, None)  # step at[s] is index at[s] - 1
-        assert (poses[s, at[s]:] == poses[s, at[s] - 1]).all()  # it no longer moves
+        assert (poses[s, at[s] :] == poses[s, at[s] - 1]).all()  # it no longer moves
         assert (winner[s, after] == -1).all() and not collisions[s, after].any()
         assert (reinforcement[s, after] == 0).all()
 
@@ -65,8 +65,9 @@ def test_statistics_leave_nonfinite_seeds_out_and_say_so(printed):
     np.testing.assert_array_equal(kept["printed"].total_collisions, np.asarray(result.total_collisions)[finite])
     variants = compare.Variants()
     variants.add("printed", np.asarray(result.collisions_per_bin), finite)
-    variants.add("task1", np.asarray(ridax.run(tasks.task1(), seeds=SEEDS, steps=STEPS).collisions_per_bin),
-                 np.ones(SEEDS, bool))
+    variants.add(
+        "task1", np.asarray(ridax.run(tasks.task1(), seeds=SEEDS, steps=STEPS).collisions_per_bin), np.ones(SEEDS, bool)
+    )
     report = compare.compare_variants(variants, reps=50)
     assert report["variants"]["printed"]["seeds"] == int(finite.sum())
     assert report["variants"]["printed"]["nonfinite_seeds"] == int((~finite).sum())
@@ -94,8 +95,9 @@ def test_known_divergent_settings_warn_before_running(no_compiling):
 
 def test_a_sweep_stores_nonfinite_at_and_warns_on_a_divergent_grid(tmp_path):
     with pytest.warns(DivergenceWarning, match="feature_rate=1"):
-        result = ridax.sweep("task1", seeds=6, steps=1000, grid={"learner.feature_rate": [0.01, 1.0]},
-                             out=tmp_path / "s", progress=False)
+        result = ridax.sweep(
+            "task1", seeds=6, steps=1000, grid={"learner.feature_rate": [0.01, 1.0]}, out=tmp_path / "s", progress=False
+        )
     at = result.load(["nonfinite_at"])["nonfinite_at"]
     assert at.shape == (2, 6) and (at[0] < 0).all() and (at[1] >= 0).all()
 
@@ -103,8 +105,24 @@ def test_a_sweep_stores_nonfinite_at_and_warns_on_a_divergent_grid(tmp_path):
 def test_the_cli_names_the_count_and_warns_in_one_line(capsys):
     from ridax.cli import main
 
-    assert main(["sweep", "task1", "--seeds", "4", "--steps", "1000", "--grid", "learner.feature_rate=0.01,1.0",
-                 "--out", str(__import__("tempfile").mkdtemp()) + "/s", "--no-progress"]) == 0
+    assert (
+        main(
+            [
+                "sweep",
+                "task1",
+                "--seeds",
+                "4",
+                "--steps",
+                "1000",
+                "--grid",
+                "learner.feature_rate=0.01,1.0",
+                "--out",
+                str(__import__("tempfile").mkdtemp()) + "/s",
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
     out, err = capsys.readouterr()
     assert "ridax: warning: learner.feature_rate=1" in err
     assert "4 of 4" in out and "all" in out

@@ -48,7 +48,9 @@ def _senses(left, right):
     return {"light_intensity": light}
 
 
-@pytest.mark.parametrize("da_action,expect_action,expect_r", [("L", "L", 1.0), ("LF", "LF", 1.0), ("F", "LF", -1.0), ("R", "LF", -1.0)])
+@pytest.mark.parametrize(
+    "da_action,expect_action,expect_r", [("L", "L", 1.0), ("LF", "LF", 1.0), ("F", "LF", -1.0), ("R", "LF", -1.0)]
+)
 def test_light_seeking_jogs_toward_a_peripheral_light(da_action, expect_action, expect_r):
     ri = reflexes.LightSeekingReflex(jog="replace")
     proposal, _ = ri.propose(ri.params(), ri.init(), _senses(0.5, 0.0), jnp.int32(ACTIONS.index(da_action)), None)
@@ -65,7 +67,9 @@ def test_a_nudging_light_ri_lets_a_persisting_da_turn_away(da_action, expect_act
     assert int(proposal.action) == ACTIONS.index(expect_action)
 
 
-@pytest.mark.parametrize("da_action,expect_action,expect_r", [("L", "LF", -1.0), ("F", "RF", -1.0), ("RF", "RF", 1.0), ("R", "R", 1.0)])
+@pytest.mark.parametrize(
+    "da_action,expect_action,expect_r", [("L", "LF", -1.0), ("F", "RF", -1.0), ("RF", "RF", 1.0), ("R", "R", 1.0)]
+)
 def test_light_avoiding_own_move_reinforces_the_das_move(da_action, expect_action, expect_r):
     ri = reflexes.LightAvoidingReflex(reinforce="own-move", jog="nudge")
     proposal, _ = ri.propose(ri.params(), ri.init(), _senses(0.5, 0.0), jnp.int32(ACTIONS.index(da_action)), None)

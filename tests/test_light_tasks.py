@@ -28,8 +28,9 @@ def test_rida_finds_the_light_in_fewer_steps_than_no_ri(task2_results):
 
 
 def test_rida_collides_less_per_step(task2_results):
-    rate = {ri: np.asarray(r.leg_collisions).sum(1) / np.asarray(r.steps_to_light).sum(1)
-            for ri, r in task2_results.items()}
+    rate = {
+        ri: np.asarray(r.leg_collisions).sum(1) / np.asarray(r.steps_to_light).sum(1) for ri, r in task2_results.items()
+    }
     assert stats.mannwhitneyu(rate[True], rate[False], alternative="less").pvalue < 0.01
 
 
@@ -46,8 +47,10 @@ def test_light_ri_activations_fall_while_positive_reinforcement_goes_on(task2_re
 def test_task3_rida_earns_positive_reinforcement_more_often_than_no_ri():
     """7.6.3: the RIDA vehicle's positive-reinforcement rate exceeds the simple-reinforcement
     vehicle's (thesis: about twice; here about 1.4 times, README "Tasks 2, 3 and 4")."""
-    positive = {ri: np.asarray(ridax.run(tasks.task3(ri=ri), seeds=1024, steps=100, record="bins")
-                               .positive_per_bin).sum(1) for ri in (True, False)}
+    positive = {
+        ri: np.asarray(ridax.run(tasks.task3(ri=ri), seeds=1024, steps=100, record="bins").positive_per_bin).sum(1)
+        for ri in (True, False)
+    }
     assert stats.mannwhitneyu(positive[True], positive[False], alternative="greater").pvalue < 0.01
 
 
@@ -77,8 +80,13 @@ def test_the_taught_perceptron_collides_less_than_an_untaught_one():
 def test_a_given_trained_da_teaches_as_well():
     """Item 6: any trained DA can be the instructor, here task 1's DAs from an earlier run."""
     teacher = ridax.run(tasks.task1(), seeds=SEEDS, steps=tasks.TASK4_TEACHER_STEPS, record="bins").final.learner
-    taught = ridax.run(tasks.task4(teacher_steps=0), seeds=SEEDS, steps=tasks.TASK4_PERFORMANCE_STEPS,
-                       record="bins", policy_states={"teacher": teacher})
+    taught = ridax.run(
+        tasks.task4(teacher_steps=0),
+        seeds=SEEDS,
+        steps=tasks.TASK4_PERFORMANCE_STEPS,
+        record="bins",
+        policy_states={"teacher": teacher},
+    )
     untaught = ridax.run(tasks.task4(taught=False), seeds=SEEDS, steps=tasks.TASK4_PERFORMANCE_STEPS, record="bins")
     a, b = np.asarray(taught.total_collisions), np.asarray(untaught.total_collisions)
     assert stats.mannwhitneyu(a, b, alternative="less").pvalue < 0.01
@@ -100,8 +108,9 @@ def test_teachers_of_the_same_default_name_in_two_phases_still_train_themselves(
     from ridax.reflexes import CollisionReflex, from_policy
 
     outer = from_policy(((tasks.task1(), 30),), rank=1)
-    config = tasks.task4_training().replace(reflexes=(outer, CollisionReflex(rank=2)),
-                                           pretrain=((tasks.task4_training(teacher_steps=20), 10),))
+    config = tasks.task4_training().replace(
+        reflexes=(outer, CollisionReflex(rank=2)), pretrain=((tasks.task4_training(teacher_steps=20), 10),)
+    )
     result = ridax.run(config, seeds=2, steps=10, record="bins")
     assert np.asarray(result.collisions_per_bin).shape == (2, 1)
 
@@ -145,6 +154,7 @@ def test_task3_from_a_loaded_task2_da_matches_its_own_pretraining(tmp_path):
 
 def jax_leaves(result):
     import jax
+
     return [np.asarray(x) for x in jax.tree.leaves(result)]
 
 
@@ -192,8 +202,11 @@ def test_cli_refuses_a_bad_checkpoint_with_exit_2(tmp_path):
     bad = tmp_path / "bad.npz"
     bad.write_text("not a checkpoint")
     out = tmp_path / "out"
-    proc = subprocess.run([sys.executable, "-m", "ridax", "run", "task3", "--seeds", "4", "--load-da", str(bad),
-                           "--out", str(out)], capture_output=True, text=True)
+    proc = subprocess.run(
+        [sys.executable, "-m", "ridax", "run", "task3", "--seeds", "4", "--load-da", str(bad), "--out", str(out)],
+        capture_output=True,
+        text=True,
+    )
     assert proc.returncode == 2
     assert len(proc.stderr.strip().splitlines()) == 1 and "Traceback" not in proc.stderr
     assert not out.exists()
@@ -203,12 +216,31 @@ def test_cli_writes_a_light_tasks_arrays_gifs_and_figures(tmp_path):
     from PIL import Image
 
     out = tmp_path / "out"
-    proc = subprocess.run([sys.executable, "-m", "ridax", "run", "task4", "--seeds", "3", "--steps", "150",
-                           "--performance-steps", "50", "--out", str(out)], capture_output=True, text=True)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "ridax",
+            "run",
+            "task4",
+            "--seeds",
+            "3",
+            "--steps",
+            "150",
+            "--performance-steps",
+            "50",
+            "--out",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert proc.returncode == 0, proc.stderr
     names = sorted(p.name for p in out.iterdir())
-    assert names == sorted(["summary.json", "fig_7_16.png", "fig_7_17.png"]
-                           + [f"{v}{ext}" for v in ("training", "performance", "untaught") for ext in (".npz", "_seed0.gif")])
+    assert names == sorted(
+        ["summary.json", "fig_7_16.png", "fig_7_17.png"]
+        + [f"{v}{ext}" for v in ("training", "performance", "untaught") for ext in (".npz", "_seed0.gif")]
+    )
     with np.load(out / "performance.npz") as arrays:
         assert arrays["collisions_per_bin"].shape == (3, 5)
         assert arrays["poses"].shape == (3, 51, 3)
@@ -217,18 +249,24 @@ def test_cli_writes_a_light_tasks_arrays_gifs_and_figures(tmp_path):
     assert (out / "fig_7_17.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
-@pytest.mark.parametrize("args,flag", [(["task1", "--reinforce", "own-move"], "--reinforce"),
-                                       (["task4", "--jog", "nudge"], "--jog"),
-                                       (["task2", "--own-history"], "--own-history"),
-                                       (["task2", "--steps", "0"], "--steps"),
-                                       (["task3", "--no-ri"], "--no-ri"),
-                                       (["task4", "--sustain", "2"], "--sustain"),
-                                       (["task4", "--steps", "100", "--performance-steps", "100"], "--performance-steps"),
-                                       (["task3", "--leg-steps", "10"], "--leg-steps")])
+@pytest.mark.parametrize(
+    "args,flag",
+    [
+        (["task1", "--reinforce", "own-move"], "--reinforce"),
+        (["task4", "--jog", "nudge"], "--jog"),
+        (["task2", "--own-history"], "--own-history"),
+        (["task2", "--steps", "0"], "--steps"),
+        (["task3", "--no-ri"], "--no-ri"),
+        (["task4", "--sustain", "2"], "--sustain"),
+        (["task4", "--steps", "100", "--performance-steps", "100"], "--performance-steps"),
+        (["task3", "--leg-steps", "10"], "--leg-steps"),
+    ],
+)
 def test_cli_refuses_a_flag_that_does_not_fit_the_task(tmp_path, args, flag):
     out = tmp_path / "out"
-    proc = subprocess.run([sys.executable, "-m", "ridax", "run", *args, "--seeds", "4", "--out", str(out)],
-                          capture_output=True, text=True)
+    proc = subprocess.run(
+        [sys.executable, "-m", "ridax", "run", *args, "--seeds", "4", "--out", str(out)], capture_output=True, text=True
+    )
     assert proc.returncode == 2 and flag in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1 and not out.exists()
 

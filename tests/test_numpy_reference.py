@@ -31,12 +31,17 @@ def test_the_hash_matches_ridax_rng_bit_for_bit():
     seeds = np.array([0, 1, 7, 12345, 2**32 - 1], np.uint32)
     for step, stream, size in [(0, rng.STREAM_INIT, 421), (1, rng.STREAM_LEARNER, 25), (999, rng.STREAM_REFLEX + 2, 1)]:
         ours = numpy_vehicle.uniform(seeds, step, stream, size)
-        theirs = np.stack([np.asarray(rng.uniform("hash", jnp.uint32(s), jnp.int32(step), stream, (size,))) for s in seeds])
+        theirs = np.stack(
+            [np.asarray(rng.uniform("hash", jnp.uint32(s), jnp.int32(step), stream, (size,))) for s in seeds]
+        )
         np.testing.assert_array_equal(ours.view(np.uint32), theirs.view(np.uint32))
 
 
-@pytest.mark.parametrize("config", [ridax.tasks.task1(), ridax.tasks.task1(ri=False), ridax.tasks.task1(sustain=3)],
-                         ids=["task1", "task1-no-ri", "task1-sustain3"])
+@pytest.mark.parametrize(
+    "config",
+    [ridax.tasks.task1(), ridax.tasks.task1(ri=False), ridax.tasks.task1(sustain=3)],
+    ids=["task1", "task1-no-ri", "task1-sustain3"],
+)
 def test_collision_counts_agree_with_the_engine(config):
     engine = ridax.run(config, seeds=SEEDS, steps=STEPS)
     reference = numpy_vehicle.run_numpy(config, np.arange(SEEDS), STEPS)

@@ -11,9 +11,23 @@ from PIL import Image
 
 from ridax import playback as pb
 from ridax.playback import (
-    CAPTION_PX, COLLISION_COLOR, DA_COLOR, DELTAS, FREE_COLOR, LIGHT_COLOR,
-    REFLEX_COLOR, TRAIL_COLOR, WALL_COLOR, cell_center, frame_indices, frame_size,
-    render_frame, render_path, save_gif, save_path_png, side_by_side,
+    CAPTION_PX,
+    COLLISION_COLOR,
+    DA_COLOR,
+    DELTAS,
+    FREE_COLOR,
+    LIGHT_COLOR,
+    REFLEX_COLOR,
+    TRAIL_COLOR,
+    WALL_COLOR,
+    cell_center,
+    frame_indices,
+    frame_size,
+    render_frame,
+    render_path,
+    save_gif,
+    save_path_png,
+    side_by_side,
 )
 
 MAP = [
@@ -48,8 +62,7 @@ def simulate(walls, start=(0, 0, 0), actions=(), seed=None, steps=0):
             r, c = nr, nc
         rows.append(r), cols.append(c), heads.append(h)
         collided.append(hit), winner.append(1 if hit else 0)
-    return (np.array(rows), np.array(cols), np.array(heads),
-            np.array(collided, dtype=bool), np.array(winner))
+    return (np.array(rows), np.array(cols), np.array(heads), np.array(collided, dtype=bool), np.array(winner))
 
 
 def px(img, r, c, cell_px=CELL):
@@ -70,6 +83,7 @@ def test_bumpy_run_fixture_is_what_the_tests_assume():
 
 
 # ---------------------------------------------------------------- geometry
+
 
 @pytest.mark.parametrize("cell_px", [4, 9, 16, 32])
 def test_frame_has_expected_pixel_size(cell_px):
@@ -106,11 +120,11 @@ def test_light_is_a_yellow_disc_on_its_cell():
     img = render_frame(WALLS, [4], [0], [0], 0, light=(3, 4), cell_px=CELL)
     assert px(img, 3, 4) == LIGHT_COLOR
     assert px(img, 0, 5) == FREE_COLOR
-    assert LIGHT_COLOR not in [px(img, r, c) for r in range(H) for c in range(W)
-                               if (r, c) != (3, 4)]
+    assert LIGHT_COLOR not in [px(img, r, c) for r in range(H) for c in range(W) if (r, c) != (3, 4)]
 
 
 # ---------------------------------------------------------------- the vehicle
+
 
 def test_vehicle_cell_has_vehicle_colour_by_controller():
     rows, cols, heads, collided, winner = bumpy_run()
@@ -154,28 +168,26 @@ def test_heading_zero_points_west_on_the_picture():
 
 # ---------------------------------------------------------------- trail, collisions
 
+
 def test_trail_joins_consecutive_poses_only_when_asked():
     rows, cols, heads, collided, winner = bumpy_run()
     (x0, y0), (x1, y1) = cell_center(0, 1, CELL), cell_center(0, 2, CELL)
     mid = ((x0 + x1) // 2, (y0 + y1) // 2)
     img = render_frame(WALLS, rows, cols, heads, 4, collided, winner, cell_px=CELL)
     assert img.getpixel(mid) == TRAIL_COLOR
-    img = render_frame(WALLS, rows, cols, heads, 4, collided, winner, cell_px=CELL,
-                       trail=False)
+    img = render_frame(WALLS, rows, cols, heads, 4, collided, winner, cell_px=CELL, trail=False)
     assert img.getpixel(mid) != TRAIL_COLOR
     img = render_frame(WALLS, rows, cols, heads, 1, collided, winner, cell_px=CELL)
     assert img.getpixel(mid) != TRAIL_COLOR  # not reached yet at t=1
 
 
 def _red_cells(img, exclude=()):
-    return {(r, c) for r in range(H) for c in range(W)
-            if (r, c) not in exclude and px(img, r, c) == COLLISION_COLOR}
+    return {(r, c) for r in range(H) for c in range(W) if (r, c) not in exclude and px(img, r, c) == COLLISION_COLOR}
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_collision_dots_appear_exactly_at_collided_cells(seed):
-    rows, cols, heads, collided, winner = simulate(WALLS, start=(3, 1, 1), seed=seed,
-                                                   steps=60)
+    rows, cols, heads, collided, winner = simulate(WALLS, start=(3, 1, 1), seed=seed, steps=60)
     assert collided.any() and not collided.all()
     T = len(rows) - 1
     for t in sorted({0, T // 3, T // 2, T}):
@@ -198,13 +210,13 @@ def test_no_collisions_no_red():
 def test_caption_reports_time_and_collisions():
     # the caption band changes with t and with the collision count
     rows, cols, heads, collided, winner = bumpy_run()
+
     def band(img):
         return img.crop((0, 0, img.width, CAPTION_PX)).tobytes()
 
     a = render_frame(WALLS, rows, cols, heads, 5, collided, winner, cell_px=CELL)
     b = render_frame(WALLS, rows, cols, heads, 6, collided, winner, cell_px=CELL)
-    c = render_frame(WALLS, rows, cols, heads, 6, np.zeros_like(collided), winner,
-                     cell_px=CELL)
+    c = render_frame(WALLS, rows, cols, heads, 6, np.zeros_like(collided), winner, cell_px=CELL)
     assert band(a) != band(b) != band(c)
     caption = np.asarray(a.crop((0, 0, a.width, CAPTION_PX))).reshape(-1, 3)
     assert (caption != np.array(pb.CAPTION_BG)).any(axis=1).any()
@@ -212,10 +224,10 @@ def test_caption_reports_time_and_collisions():
 
 # ---------------------------------------------------------------- GIF
 
+
 def test_gif_has_one_frame_per_pose(tmp_path):
     rows, cols, heads, collided, winner = bumpy_run()
-    out = save_gif(tmp_path / "run.gif", WALLS, rows, cols, heads, collided, winner,
-                   light=(3, 4), cell_px=CELL, fps=5)
+    out = save_gif(tmp_path / "run.gif", WALLS, rows, cols, heads, collided, winner, light=(3, 4), cell_px=CELL, fps=5)
     assert out == tmp_path / "run.gif"
     with Image.open(out) as im:
         assert im.format == "GIF"
@@ -237,18 +249,15 @@ def test_gif_has_one_frame_per_pose(tmp_path):
 def test_gif_keeps_frames_of_a_vehicle_standing_still(tmp_path):
     # Pillow merges identical consecutive frames; the caption must prevent that
     n = 12
-    out = save_gif(tmp_path / "still.gif", WALLS, [3] * n, [3] * n, [0] * n,
-                   cell_px=CELL)
+    out = save_gif(tmp_path / "still.gif", WALLS, [3] * n, [3] * n, [0] * n, cell_px=CELL)
     with Image.open(out) as im:
         assert im.n_frames == n
 
 
 @pytest.mark.parametrize("max_frames", [1, 2, 7, 25, 61, 400])
 def test_gif_respects_max_frames(tmp_path, max_frames):
-    rows, cols, heads, collided, winner = simulate(WALLS, start=(3, 1, 1), seed=3,
-                                                   steps=60)
-    out = save_gif(tmp_path / "g.gif", WALLS, rows, cols, heads, collided, winner,
-                   cell_px=8, max_frames=max_frames)
+    rows, cols, heads, collided, winner = simulate(WALLS, start=(3, 1, 1), seed=3, steps=60)
+    out = save_gif(tmp_path / "g.gif", WALLS, rows, cols, heads, collided, winner, cell_px=8, max_frames=max_frames)
     with Image.open(out) as im:
         assert im.n_frames == min(max_frames, len(rows))
         im.seek(im.n_frames - 1)  # the last frame shows the last pose
@@ -276,10 +285,10 @@ def test_frame_indices_are_even_distinct_and_keep_ends(n, m):
 
 # ---------------------------------------------------------------- PNG
 
+
 def test_path_png_opens_and_shows_the_whole_run(tmp_path):
     rows, cols, heads, collided, _ = bumpy_run()
-    out = save_path_png(tmp_path / "sub" / "path.png", WALLS, rows, cols, heads,
-                        collided, light=(4, 0), cell_px=CELL)
+    out = save_path_png(tmp_path / "sub" / "path.png", WALLS, rows, cols, heads, collided, light=(4, 0), cell_px=CELL)
     assert out == tmp_path / "sub" / "path.png"
     with Image.open(out) as im:
         assert im.format == "PNG"
@@ -296,10 +305,10 @@ def test_path_png_opens_and_shows_the_whole_run(tmp_path):
 
 # ---------------------------------------------------------------- validation
 
+
 def _good():
     rows, cols, heads, collided, winner = bumpy_run()
-    return dict(walls=WALLS, rows=rows, cols=cols, headings=heads, collided=collided,
-                winner=winner, light=(3, 4))
+    return dict(walls=WALLS, rows=rows, cols=cols, headings=heads, collided=collided, winner=winner, light=(3, 4))
 
 
 def _bad_cases():
@@ -322,16 +331,17 @@ def _bad_cases():
         ("light", dict(light=(H, 0))),
         ("light", dict(light=(0,))),
         ("walls", dict(walls=WALLS[0])),
-        ("rows", dict(rows=g["rows"].reshape(-1, 1), cols=g["cols"].reshape(-1, 1),
-                      headings=g["headings"].reshape(-1, 1))),
+        (
+            "rows",
+            dict(rows=g["rows"].reshape(-1, 1), cols=g["cols"].reshape(-1, 1), headings=g["headings"].reshape(-1, 1)),
+        ),
     ]
     return cases
 
 
 @pytest.mark.parametrize("name,patch", _bad_cases())
 @pytest.mark.parametrize("what", ["frame", "gif", "png"])
-def test_invalid_input_raises_naming_the_argument_and_writes_nothing(
-        tmp_path, name, patch, what):
+def test_invalid_input_raises_naming_the_argument_and_writes_nothing(tmp_path, name, patch, what):
     if what == "png" and name == "winner":
         pytest.skip("save_path_png takes no winner")
     kw = {**_good(), **patch}
@@ -364,8 +374,9 @@ def test_render_frame_rejects_bad_t(t):
         render_frame(t=t, **kw)
 
 
-@pytest.mark.parametrize("kw,name", [(dict(fps=0), "fps"), (dict(max_frames=0), "max_frames"),
-                                     (dict(cell_px=2), "cell_px")])
+@pytest.mark.parametrize(
+    "kw,name", [(dict(fps=0), "fps"), (dict(max_frames=0), "max_frames"), (dict(cell_px=2), "cell_px")]
+)
 def test_save_gif_rejects_bad_options(tmp_path, kw, name):
     rows, cols, heads, collided, winner = bumpy_run()
     with pytest.raises(ValueError, match=name):
@@ -375,13 +386,21 @@ def test_save_gif_rejects_bad_options(tmp_path, kw, name):
 
 def test_accepts_int_walls_and_jax_like_arrays():
     rows, cols, heads, collided, winner = bumpy_run()
-    img = render_frame(WALLS.astype(np.int32), rows.astype(np.int32), list(cols),
-                       tuple(heads), np.int64(3), collided.astype(np.int8), winner,
-                       cell_px=CELL)
+    img = render_frame(
+        WALLS.astype(np.int32),
+        rows.astype(np.int32),
+        list(cols),
+        tuple(heads),
+        np.int64(3),
+        collided.astype(np.int8),
+        winner,
+        cell_px=CELL,
+    )
     assert px(img, 1, 2) == WALL_COLOR
 
 
 # ---------------------------------------------------------------- atomic writes
+
 
 @pytest.mark.parametrize("what", ["gif", "png"])
 def test_failed_write_leaves_old_file_and_no_temp(tmp_path, monkeypatch, what):
@@ -419,6 +438,7 @@ def test_save_replaces_existing_file_and_leaves_no_temp(tmp_path, what):
 
 # ---------------------------------------------------------------- side by side
 
+
 def test_side_by_side_pastes_images_under_labels():
     a = Image.new("RGB", (40, 30), (255, 0, 0))
     b = Image.new("RGB", (50, 20), (0, 0, 255))
@@ -440,8 +460,7 @@ def test_side_by_side_of_two_runs():
     assert out.size == (2 * fw + 3 * 8, 20 + fh + 8)
 
 
-@pytest.mark.parametrize("images,labels", [([], []), ([Image.new("RGB", (2, 2))], []),
-                                           (["not an image"], ["x"])])
+@pytest.mark.parametrize("images,labels", [([], []), ([Image.new("RGB", (2, 2))], []), (["not an image"], ["x"])])
 def test_side_by_side_rejects_bad_input(images, labels):
     with pytest.raises(ValueError):
         side_by_side(images, labels)
@@ -452,10 +471,8 @@ def test_saved_files_get_the_usual_permissions(tmp_path):
     rows, cols, heads, collided, winner = bumpy_run()
     old = os.umask(0o022)
     try:
-        g = save_gif(tmp_path / "a.gif", WALLS, rows, cols, heads, collided, winner,
-                     cell_px=CELL)
-        p = save_path_png(tmp_path / "a.png", WALLS, rows, cols, heads, collided,
-                          cell_px=CELL)
+        g = save_gif(tmp_path / "a.gif", WALLS, rows, cols, heads, collided, winner, cell_px=CELL)
+        p = save_path_png(tmp_path / "a.png", WALLS, rows, cols, heads, collided, cell_px=CELL)
     finally:
         os.umask(old)
     assert g.stat().st_mode & 0o777 == 0o644

@@ -1,4 +1,5 @@
 """scripts/ppo_with_reflex.py: the PPO's make_train at a tiny size, with and without the reflex."""
+
 from __future__ import annotations
 
 import importlib.util
@@ -11,9 +12,18 @@ import pytest
 
 SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "ppo_with_reflex.py"
 SEEDS = 2
-TINY = {"NUM_ENVS": 2, "NUM_STEPS": 16, "TOTAL_TIMESTEPS": 64, "NUM_MINIBATCHES": 2, "UPDATE_EPOCHS": 1,
-        "HIDDEN": 8, "BIN_STEPS": 16, "EVAL_ENVS": 2, "EVAL_STEPS": 40,
-        "THRESHOLD": 0.02}  # low, so the reflex surely fires within 2 updates of a random policy
+TINY = {
+    "NUM_ENVS": 2,
+    "NUM_STEPS": 16,
+    "TOTAL_TIMESTEPS": 64,
+    "NUM_MINIBATCHES": 2,
+    "UPDATE_EPOCHS": 1,
+    "HIDDEN": 8,
+    "BIN_STEPS": 16,
+    "EVAL_ENVS": 2,
+    "EVAL_STEPS": 40,
+    "THRESHOLD": 0.02,
+}  # low, so the reflex surely fires within 2 updates of a random policy
 
 
 @pytest.fixture(scope="module")
@@ -34,14 +44,18 @@ LOW = np.full(SEEDS, TINY["THRESHOLD"], np.float32)
 def compiled(ppo):
     """jit(vmap(train)) per variant, called with (rngs, thresholds): one compile each. XLA's
     backend optimisation is off here (compiles in about 3 s instead of 10; same program)."""
-    return {reflex: jax.jit(jax.vmap(ppo.make_train({**TINY, "REFLEX": reflex})), compiler_options=FAST_COMPILE)
-            for reflex in (True, False)}
+    return {
+        reflex: jax.jit(jax.vmap(ppo.make_train({**TINY, "REFLEX": reflex})), compiler_options=FAST_COMPILE)
+        for reflex in (True, False)
+    }
 
 
 @pytest.fixture(scope="module")
 def runs(compiled):
-    return {reflex: (jax.block_until_ready(fn(RNGS, LOW)), jax.block_until_ready(fn(RNGS, LOW)))
-            for reflex, fn in compiled.items()}
+    return {
+        reflex: (jax.block_until_ready(fn(RNGS, LOW)), jax.block_until_ready(fn(RNGS, LOW)))
+        for reflex, fn in compiled.items()
+    }
 
 
 def test_shapes_and_finiteness(ppo, runs):
@@ -79,13 +93,16 @@ def test_threshold_is_traced(compiled, runs):
         np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
 
 
-@pytest.mark.parametrize("args, message", [
-    (["--seeds", "1"], "at least 2 seeds"),
-    (["--timesteps", "100"], "fewer than one PPO update"),
-    (["--timesteps", "600"], "less than one bin"),
-    (["--threshold", "nan"], "threshold"),
-    (["--seeds", "many"], "invalid int value"),
-])
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--seeds", "1"], "at least 2 seeds"),
+        (["--timesteps", "100"], "fewer than one PPO update"),
+        (["--timesteps", "600"], "less than one bin"),
+        (["--threshold", "nan"], "threshold"),
+        (["--seeds", "many"], "invalid int value"),
+    ],
+)
 def test_bad_arguments_one_line_exit_2(ppo, capsys, args, message):
     with pytest.raises(SystemExit) as exit_:
         ppo.main(args)  # refused before anything is compiled

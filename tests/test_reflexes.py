@@ -1,4 +1,5 @@
 """ridax.reflexes: the collision RI (turn away, -1, sustain) and user RIs from functions."""
+
 from __future__ import annotations
 
 import jax
@@ -95,17 +96,21 @@ def test_collision_ri_params_are_traced():
     assert [p.active for p in out] == [True, True, False]
 
 
-@pytest.mark.parametrize("kwargs, field", [
-    ({"sustain": 0}, "reflex collision.sustain"),
-    ({"rank": 0}, "reflex collision.rank"),
-    ({"reinforcement": float("nan")}, "reflex collision.reinforcement"),
-])
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [
+        ({"sustain": 0}, "reflex collision.sustain"),
+        ({"rank": 0}, "reflex collision.rank"),
+        ({"reinforcement": float("nan")}, "reflex collision.reinforcement"),
+    ],
+)
 def test_collision_ri_validation(kwargs, field):
     with pytest.raises(ValueError, match=field):
         CollisionReflex(**kwargs)
 
 
 # --- in a vehicle --------------------------------------------------------------------------
+
 
 def test_task0_collision_ri_controls_exactly_the_contact_steps():
     result = run_small(ridax.tasks.task0())
@@ -149,7 +154,8 @@ def test_from_function_ri_wins_when_its_rank_is_highest():
     blocked = blocked_of(config.arena)
     for t in range(STEPS):
         row, col, heading, _ = ridax.arena.move(
-            blocked, poses[:, t, 0], poses[:, t, 1], poses[:, t, 2], R, turn_if_blocked=True)
+            blocked, poses[:, t, 0], poses[:, t, 1], poses[:, t, 2], R, turn_if_blocked=True
+        )
         np.testing.assert_array_equal(np.stack([row, col, heading], -1), poses[:, t + 1])
     assert_physical_trajectory(config.arena, poses, result.winner)
     # step 1 faces out of the map: R (to north) is blocked, so it turns in place and collides
@@ -199,10 +205,13 @@ def test_from_policy_takes_the_inputs_and_learner_of_its_training():
     assert teacher.inputs == ("sonar", "light") and teacher.n_inputs == 30 and teacher.needs_light
 
 
-@pytest.mark.parametrize("kwargs,field", [
-    ({"inputs": ("sonar",)}, "inputs"),                        # task 2's DA reads sonar and light
-    ({"learner": ridax.learners.RRNN(features=8)}, "learner"),  # not the DA it was trained as
-])
+@pytest.mark.parametrize(
+    "kwargs,field",
+    [
+        ({"inputs": ("sonar",)}, "inputs"),  # task 2's DA reads sonar and light
+        ({"learner": ridax.learners.RRNN(features=8)}, "learner"),  # not the DA it was trained as
+    ],
+)
 def test_from_policy_refuses_a_teacher_that_does_not_match_its_training(kwargs, field):
     with pytest.raises(ValueError, match=field):
         ridax.reflexes.from_policy(((ridax.tasks.task2(), 10),), **kwargs)

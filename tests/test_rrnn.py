@@ -1,4 +1,5 @@
 """ridax.learners.RRNN: initial weights, winner-take-all features, delayed TD updates, validation."""
+
 from __future__ import annotations
 
 import math
@@ -42,13 +43,23 @@ def zeros_u(model: RRNN):
 
 # --- init --------------------------------------------------------------------------------
 
+
 def test_init_shapes_and_zero_traces():
     model = RRNN(features=7)
     state = fresh_state(model)
     assert model.n_init(N_INPUTS) == N_INPUTS * 7 + 7 * 5 + 7 + 1
     assert model.n_noise == 7 + 5
-    shapes = {"v": (N_INPUTS, 7), "w": (7, 5), "trace_v": (N_INPUTS, 7), "trace_w": (7, 5),
-              "critic_w": (7,), "critic_b": (), "last_g": (7,), "last_p": (), "pending": ()}
+    shapes = {
+        "v": (N_INPUTS, 7),
+        "w": (7, 5),
+        "trace_v": (N_INPUTS, 7),
+        "trace_w": (7, 5),
+        "critic_w": (7,),
+        "critic_b": (),
+        "last_g": (7,),
+        "last_p": (),
+        "pending": (),
+    }
     for name, shape in shapes.items():
         assert getattr(state, name).shape == shape, name
     assert not np.asarray(state.trace_v).any() and not np.asarray(state.trace_w).any()
@@ -75,6 +86,7 @@ def test_params_mirror_the_spec():
 
 # --- winner-take-all -------------------------------------------------------------------------
 
+
 @settings(max_examples=40, deadline=None)
 @given(data=st.data())
 def test_winner_take_all_keeps_exactly_the_local_maxima(data):
@@ -88,7 +100,7 @@ def test_winner_take_all_keeps_exactly_the_local_maxima(data):
     g = np.asarray(jax.jit(model.features_of)(model.params(), v, x, jnp.zeros(features)))
     f = x @ v
     for i in range(features):
-        window = f[max(0, i - hood): i + hood + 1]
+        window = f[max(0, i - hood) : i + hood + 1]
         expected = f[i] if f[i] == window.max() else 0.0
         assert g[i] == expected, (i, f, g)
 
@@ -102,6 +114,7 @@ def test_feature_noise_is_bounded_by_its_scale():
 
 
 # --- learning ------------------------------------------------------------------------------
+
 
 def test_no_update_on_the_first_step():
     model = RRNN(features=8)
@@ -118,8 +131,15 @@ def test_no_update_on_the_first_step():
 
 def test_punished_action_value_falls_and_only_its_column_changes():
     """R = -1 with zero noise and a zero critic: a_j drops by alpha' |g|^2, other a_k stay."""
-    model = RRNN(features=10, feature_rate=0.0, action_rate=0.5, action_trace=0.0, discount=0.0,
-                 feature_noise=0.0, action_noise=0.0)
+    model = RRNN(
+        features=10,
+        feature_rate=0.0,
+        action_rate=0.5,
+        action_trace=0.0,
+        discount=0.0,
+        feature_noise=0.0,
+        action_noise=0.0,
+    )
     params, u, step = model.params(), zeros_u(model), jax.jit(model.step)
     state = fresh_state(model, zero_critic=True)
     j, s1 = step(params, state, X, jnp.float32(0.0), u)
@@ -175,21 +195,49 @@ def test_both_critic_modes_run_in_a_vehicle(task1_config, task1_full):
 
 # --- validation ----------------------------------------------------------------------------
 
-@pytest.mark.parametrize("field, value", [
-    ("feature_rate", math.nan), ("feature_rate", -0.1), ("feature_rate", 1.5),
-    ("action_rate", math.nan), ("action_rate", -1.0), ("action_rate", 2.0),
-    ("critic_rate", 1.01), ("critic_rate", -0.5), ("critic_rate", math.inf),
-    ("discount", 1.5), ("discount", -0.1), ("discount", math.nan),
-    ("feature_trace", 1.0), ("action_trace", 1.0), ("action_trace", -0.1), ("feature_trace", math.nan),
-    ("feature_noise", -0.1), ("action_noise", math.nan),
-    ("critic", "fancy"), ("features", 0), ("features", 2.5), ("neighbourhood", -1), ("neighbourhood", 30),
-])
+
+@pytest.mark.parametrize(
+    "field, value",
+    [
+        ("feature_rate", math.nan),
+        ("feature_rate", -0.1),
+        ("feature_rate", 1.5),
+        ("action_rate", math.nan),
+        ("action_rate", -1.0),
+        ("action_rate", 2.0),
+        ("critic_rate", 1.01),
+        ("critic_rate", -0.5),
+        ("critic_rate", math.inf),
+        ("discount", 1.5),
+        ("discount", -0.1),
+        ("discount", math.nan),
+        ("feature_trace", 1.0),
+        ("action_trace", 1.0),
+        ("action_trace", -0.1),
+        ("feature_trace", math.nan),
+        ("feature_noise", -0.1),
+        ("action_noise", math.nan),
+        ("critic", "fancy"),
+        ("features", 0),
+        ("features", 2.5),
+        ("neighbourhood", -1),
+        ("neighbourhood", 30),
+    ],
+)
 def test_invalid_hyperparameters_raise_naming_the_field(field, value):
     with pytest.raises(ValueError, match=f"^learner\\.{field}:"):
         RRNN(**{field: value})
 
 
 def test_boundary_values_are_accepted():
-    RRNN(feature_rate=0.0, action_rate=1.0, critic_rate=1.0, discount=1.0, feature_trace=0.999,
-         action_trace=0.0, features=1, neighbourhood=0)
+    RRNN(
+        feature_rate=0.0,
+        action_rate=1.0,
+        critic_rate=1.0,
+        discount=1.0,
+        feature_trace=0.999,
+        action_trace=0.0,
+        features=1,
+        neighbourhood=0,
+    )
     RRNN(features=4, neighbourhood=4)

@@ -1,4 +1,5 @@
 """ridax.sensors: the sonar semi-ring (quantised, one-hot, relative to heading) and whiskers."""
+
 from __future__ import annotations
 
 import jax.numpy as jnp
@@ -22,14 +23,23 @@ def levels_of(arena, **bounds):
 
 def test_quantise_boundaries():
     np.testing.assert_array_equal(
-        sensors.quantise(np.arange(1, 10)), [NEAR, MIDDLE, MIDDLE, MIDDLE, MIDDLE, FAR, FAR, FAR, FAR])
+        sensors.quantise(np.arange(1, 10)), [NEAR, MIDDLE, MIDDLE, MIDDLE, MIDDLE, FAR, FAR, FAR, FAR]
+    )
     np.testing.assert_array_equal(
-        sensors.quantise(np.arange(1, 6), near_max=2, middle_max=3), [NEAR, NEAR, MIDDLE, FAR, FAR])
+        sensors.quantise(np.arange(1, 6), near_max=2, middle_max=3), [NEAR, NEAR, MIDDLE, FAR, FAR]
+    )
 
 
-@pytest.mark.parametrize("col, distance, level", [
-    (11, 1, NEAR), (10, 2, MIDDLE), (7, 5, MIDDLE), (6, 6, FAR), (0, 12, FAR),
-])
+@pytest.mark.parametrize(
+    "col, distance, level",
+    [
+        (11, 1, NEAR),
+        (10, 2, MIDDLE),
+        (7, 5, MIDDLE),
+        (6, 6, FAR),
+        (0, 12, FAR),
+    ],
+)
 def test_forward_sonar_quantises_distance_to_the_wall(col, distance, level):
     """Facing east along a corridor, the forward ray S2 meets the wall `distance` moves away."""
     assert CORRIDOR.tables.wall_distance[0, col, EAST] == distance
@@ -82,14 +92,18 @@ def test_custom_quantiser_bounds_change_the_levels():
 
 # --- whiskers: the vehicle at (1, 1) facing north; row 0 is what lies ahead ----------------
 
-@pytest.mark.parametrize("top_row, expected", [
-    ("###", (True, True)),    # flat wall ahead: head-on
-    (".#.", (True, True)),    # a lone post: neither side more than the other, head-on
-    ("##.", (True, False)),   # front-left is wall too: touched on the left
-    (".##", (False, True)),   # front-right is wall too: touched on the right
-    ("#.#", (False, False)),  # the cell ahead is free: no contact
-    ("...", (False, False)),
-])
+
+@pytest.mark.parametrize(
+    "top_row, expected",
+    [
+        ("###", (True, True)),  # flat wall ahead: head-on
+        (".#.", (True, True)),  # a lone post: neither side more than the other, head-on
+        ("##.", (True, False)),  # front-left is wall too: touched on the left
+        (".##", (False, True)),  # front-right is wall too: touched on the right
+        ("#.#", (False, False)),  # the cell ahead is free: no contact
+        ("...", (False, False)),
+    ],
+)
 def test_whiskers_report_the_touched_side(top_row, expected):
     arena = arena_from(top_row, "...", "...")
     left, right = np.asarray(sensors.whiskers(blocked_of(arena), 1, 1, NORTH, F))

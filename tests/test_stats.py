@@ -46,9 +46,7 @@ def test_mean_ci_matches_scipy_along_axis(axis):
     x = RNG.poisson(4.0, size=(9, 13)).astype(float)
     m, lo, hi = S.mean_ci(x, axis=axis)
     n = x.shape[axis]
-    elo, ehi = scipy.stats.t.interval(
-        0.95, n - 1, loc=x.mean(axis=axis), scale=scipy.stats.sem(x, axis=axis)
-    )
+    elo, ehi = scipy.stats.t.interval(0.95, n - 1, loc=x.mean(axis=axis), scale=scipy.stats.sem(x, axis=axis))
     assert m.shape == (x.shape[1 - (axis % 2)],)
     np.testing.assert_allclose(m, x.mean(axis=axis))
     np.testing.assert_allclose(lo, elo, rtol=1e-12)
@@ -91,8 +89,9 @@ def test_mean_ci_bad_input():
 
 @settings(max_examples=60, deadline=None)
 @given(
-    hnp.arrays(np.float64, st.tuples(st.integers(1, 12), st.integers(1, 4)),
-               elements=st.floats(-1e6, 1e6, allow_nan=False)),
+    hnp.arrays(
+        np.float64, st.tuples(st.integers(1, 12), st.integers(1, 4)), elements=st.floats(-1e6, 1e6, allow_nan=False)
+    ),
     st.floats(0.01, 0.99),
 )
 def test_mean_ci_property_lo_le_mean_le_hi(x, conf):
@@ -152,12 +151,15 @@ def test_bootstrap_fast_paths_agree_with_generic():
     x = RNG.normal(size=25)
     x2 = RNG.normal(size=(25, 3))
     # the same index draws are used, so vectorised and per-resample paths agree
-    assert np.allclose(S.bootstrap_ci(x, np.mean, reps=300, seed=1),
-                       S.bootstrap_ci(x, lambda s: np.mean(s), reps=300, seed=1))
-    assert np.allclose(S.bootstrap_ci(x2, np.mean, reps=300, seed=1),
-                       S.bootstrap_ci(x2, lambda s: np.mean(s), reps=300, seed=1))
-    assert np.allclose(S.bootstrap_ci(x, S.iqm, reps=300, seed=1),
-                       S.bootstrap_ci(x, lambda s: S.iqm(s), reps=300, seed=1))
+    assert np.allclose(
+        S.bootstrap_ci(x, np.mean, reps=300, seed=1), S.bootstrap_ci(x, lambda s: np.mean(s), reps=300, seed=1)
+    )
+    assert np.allclose(
+        S.bootstrap_ci(x2, np.mean, reps=300, seed=1), S.bootstrap_ci(x2, lambda s: np.mean(s), reps=300, seed=1)
+    )
+    assert np.allclose(
+        S.bootstrap_ci(x, S.iqm, reps=300, seed=1), S.bootstrap_ci(x, lambda s: S.iqm(s), reps=300, seed=1)
+    )
 
 
 def test_bootstrap_ci_is_stratified_by_task_column():
@@ -364,8 +366,7 @@ def test_seeds_for_power_edges():
     assert S.seeds_for_power(1e-300) == S.SEEDS_UNREACHABLE
     assert S.seeds_for_power(math.inf) == 2
     assert S.seeds_for_power(1e-3) > 10**6
-    for kw in ({"alpha": 0.0}, {"alpha": 1.0}, {"power": 0.0}, {"power": 1.0},
-               {"power": 1.5}, {"alpha": float("nan")}):
+    for kw in ({"alpha": 0.0}, {"alpha": 1.0}, {"power": 0.0}, {"power": 1.0}, {"power": 1.5}, {"alpha": float("nan")}):
         with pytest.raises(ValueError, match=next(iter(kw))):
             S.seeds_for_power(0.5, **kw)
     with pytest.raises(ValueError, match="effect_size"):
@@ -414,26 +415,31 @@ def test_compare_bad_input():
 
 # ----------------------------------------------------------------- learning curves
 def test_learning_curve_measures_hand_made():
-    c = np.array([
-        [1, 0, 0, 0, 2],  # window starts at bin 1 -> step 10
-        [0, 0, 0, 1, 1],  # bin 0 -> step 0
-        [1, 0, 0, 1, 0],  # never three zeros in a row -> 5 * 10
-        [3, 2, 1, 0, 0],  # trailing two zeros are not a full window -> 50
-        [1, 1, 0, 0, 0],  # exactly at the end -> bin 2 -> step 20
-    ])
+    c = np.array(
+        [
+            [1, 0, 0, 0, 2],  # window starts at bin 1 -> step 10
+            [0, 0, 0, 1, 1],  # bin 0 -> step 0
+            [1, 0, 0, 1, 0],  # never three zeros in a row -> 5 * 10
+            [3, 2, 1, 0, 0],  # trailing two zeros are not a full window -> 50
+            [1, 1, 0, 0, 0],  # exactly at the end -> bin 2 -> step 20
+        ]
+    )
     m = S.learning_curve_measures(c)
     np.testing.assert_array_equal(m["steps_to_criterion"], [10, 0, 50, 50, 20])
     np.testing.assert_array_equal(m["total"], [3, 2, 2, 6, 2])
     np.testing.assert_allclose(m["auc"], [np.trapezoid(r) if hasattr(np, "trapezoid") else np.trapz(r) for r in c])
     assert m["total"].dtype == np.int64 and m["steps_to_criterion"].dtype == np.int64
     # window of 1 bin: first zero bin; window of 2
-    np.testing.assert_array_equal(S.learning_curve_measures(c, window_bins=1)["steps_to_criterion"],
-                                  [10, 0, 10, 30, 20])
-    np.testing.assert_array_equal(S.learning_curve_measures(c, window_bins=2)["steps_to_criterion"],
-                                  [10, 0, 10, 30, 20])
+    np.testing.assert_array_equal(
+        S.learning_curve_measures(c, window_bins=1)["steps_to_criterion"], [10, 0, 10, 30, 20]
+    )
+    np.testing.assert_array_equal(
+        S.learning_curve_measures(c, window_bins=2)["steps_to_criterion"], [10, 0, 10, 30, 20]
+    )
     # window longer than the record: never reached
-    np.testing.assert_array_equal(S.learning_curve_measures(np.zeros((2, 2)), window_bins=3)["steps_to_criterion"],
-                                  [20, 20])
+    np.testing.assert_array_equal(
+        S.learning_curve_measures(np.zeros((2, 2)), window_bins=3)["steps_to_criterion"], [20, 20]
+    )
     assert S.learning_curve_measures(c, bin_steps=5)["steps_to_criterion"][0] == 5
 
 
@@ -443,7 +449,7 @@ def test_learning_curve_measures_brute_force_random():
     for s in range(50):
         want = 300
         for b in range(28):
-            if np.all(c[s, b:b + 3] == 0):
+            if np.all(c[s, b : b + 3] == 0):
                 want = 10 * b
                 break
         assert m["steps_to_criterion"][s] == want
@@ -471,11 +477,13 @@ def test_plot_learning_curves_writes_png(tmp_path):
     from ridax.plots import plot_learning_curves
 
     backend = matplotlib.get_backend()
-    curves = {"RIDA": RNG.poisson(1.0, size=(8, 20)), "no-RI": RNG.poisson(2.0, size=(8, 20)),
-              "single": RNG.poisson(1.0, size=20)}
+    curves = {
+        "RIDA": RNG.poisson(1.0, size=(8, 20)),
+        "no-RI": RNG.poisson(2.0, size=(8, 20)),
+        "single": RNG.poisson(1.0, size=20),
+    }
     out = tmp_path / "sub" / "curves.png"
-    got = plot_learning_curves(curves, out, title="t",
-                               reference={"RIDA": [1.0] * 10, "thesis": [2.0, 1.5, 1.0]})
+    got = plot_learning_curves(curves, out, title="t", reference={"RIDA": [1.0] * 10, "thesis": [2.0, 1.5, 1.0]})
     assert os.fspath(got) == os.fspath(out)
     assert out.stat().st_size > 0
     with Image.open(out) as im:

@@ -1,4 +1,5 @@
 """Tests for ridax.store: create/reopen/refuse, kill -9 resumption, corruption detection."""
+
 from __future__ import annotations
 
 import json
@@ -89,8 +90,11 @@ def test_refuse_other_config(tmp_path):
 
 
 def test_refuse_other_config_names_list_items(tmp_path):
-    config = {**CONFIG, "parts": [{"name": "a", "fn": {"code": "111"}}, {"name": "b", "fn": {"code": "222"}}],
-              "grid": [1, 2]}
+    config = {
+        **CONFIG,
+        "parts": [{"name": "a", "fn": {"code": "111"}}, {"name": "b", "fn": {"code": "222"}}],
+        "grid": [1, 2],
+    }
     new_store(tmp_path, config=config)
     other = {**config, "parts": [config["parts"][0], {"name": "b", "fn": {"code": "333"}}], "grid": [1, 2, 3]}
     with pytest.raises(StoreError) as ei:
@@ -197,14 +201,20 @@ def grid_sweep_store(d: Path, n_seeds: int, chunk_seeds: int, n_points: int, chu
     for the grid points of block i // n_seed_chunks, arrays [g, n, ...]), and the full arrays."""
     rng = np.random.default_rng(7)
     seeds = (np.arange(n_seeds, dtype=np.uint32) * 7 + 3).astype(np.uint32)  # not a range
-    full = {"collisions_per_bin": rng.integers(0, 10, (n_points, n_seeds, 5)).astype(np.int8),
-            "control_per_bin": rng.integers(0, 10, (n_points, n_seeds, 5, 3)).astype(np.int8),
-            "steps_to_light": rng.integers(0, 400, (n_points, n_seeds, 2)).astype(np.int32)}
+    full = {
+        "collisions_per_bin": rng.integers(0, 10, (n_points, n_seeds, 5)).astype(np.int8),
+        "control_per_bin": rng.integers(0, 10, (n_points, n_seeds, 5, 3)).astype(np.int8),
+        "steps_to_light": rng.integers(0, 400, (n_points, n_seeds, 2)).astype(np.int32),
+    }
     n_seed_chunks, n_point_chunks = -(-n_seeds // chunk_seeds), -(-n_points // chunk_points)
-    layout = {"chunk_seeds": chunk_seeds, "chunk_points": chunk_points, "n_seed_chunks": n_seed_chunks,
-              "n_point_chunks": n_point_chunks, "n_chunks": n_seed_chunks * n_point_chunks}
-    config = {"kind": "ridax.sweep", "n_points": n_points, "chunks": layout,
-              "seeds": {"count": n_seeds, "range": None}}
+    layout = {
+        "chunk_seeds": chunk_seeds,
+        "chunk_points": chunk_points,
+        "n_seed_chunks": n_seed_chunks,
+        "n_point_chunks": n_point_chunks,
+        "n_chunks": n_seed_chunks * n_point_chunks,
+    }
+    config = {"kind": "ridax.sweep", "n_points": n_points, "chunks": layout, "seeds": {"count": n_seeds, "range": None}}
     store = SweepStore.create_or_open(d, config, layout["n_chunks"], VERSIONS)
     for i in reversed(range(layout["n_chunks"])):
         block, part = divmod(i, n_seed_chunks)
@@ -214,11 +224,14 @@ def grid_sweep_store(d: Path, n_seeds: int, chunk_seeds: int, n_points: int, chu
     return store, {"seeds": seeds, "points": np.arange(n_points, dtype=np.int32), **full}
 
 
-@pytest.mark.parametrize("n_seeds, chunk_seeds, n_points, chunk_points", [
-    (8, 4, 2, 2),   # equal chunks: concatenating on axis 0 gave [4, 4, ...] instead of [2, 8, ...]
-    (10, 4, 3, 2),  # a short last seed part and a short last point block
-    (5, 5, 3, 1),   # one seed part, one point per chunk
-])
+@pytest.mark.parametrize(
+    "n_seeds, chunk_seeds, n_points, chunk_points",
+    [
+        (8, 4, 2, 2),  # equal chunks: concatenating on axis 0 gave [4, 4, ...] instead of [2, 8, ...]
+        (10, 4, 3, 2),  # a short last seed part and a short last point block
+        (5, 5, 3, 1),  # one seed part, one point per chunk
+    ],
+)
 def test_read_all_lays_sweep_chunks_on_the_grid(tmp_path, n_seeds, chunk_seeds, n_points, chunk_points):
     from ridax.sweep import SWEEP_KIND
 
@@ -233,12 +246,24 @@ def test_read_all_lays_sweep_chunks_on_the_grid(tmp_path, n_seeds, chunk_seeds, 
 
 def test_read_all_refuses_sweep_chunks_off_the_layout(tmp_path):
     store, want = grid_sweep_store(tmp_path, 8, 4, 2, 2)
-    store.write_chunk(1, {"seeds": want["seeds"][4:], "points": np.int32([0, 2]),
-                          **{k: v[:, 4:] for k, v in want.items() if k not in ("seeds", "points")}})
+    store.write_chunk(
+        1,
+        {
+            "seeds": want["seeds"][4:],
+            "points": np.int32([0, 2]),
+            **{k: v[:, 4:] for k, v in want.items() if k not in ("seeds", "points")},
+        },
+    )
     with pytest.raises(StoreError, match="chunk 1 of .* does not fit the sweep's layout"):
         store.read_all()
-    store.write_chunk(1, {"seeds": want["seeds"][4:], "points": np.int32([0, 1]),
-                          **{k: v[:, :3] for k, v in want.items() if k not in ("seeds", "points")}})
+    store.write_chunk(
+        1,
+        {
+            "seeds": want["seeds"][4:],
+            "points": np.int32([0, 1]),
+            **{k: v[:, :3] for k, v in want.items() if k not in ("seeds", "points")},
+        },
+    )
     with pytest.raises(StoreError, match=r"array 'collisions_per_bin' has shape \(2, 3, 5\)"):
         store.read_all()
 
@@ -311,7 +336,9 @@ def test_write_chunk_atomic_on_crash(tmp_path, monkeypatch):
 
 
 # ---------------------------------------------------------------------------- kill -9
-CHILD = CHUNK_CODE + """
+CHILD = (
+    CHUNK_CODE
+    + """
 import sys, time
 from ridax.store import SweepStore
 import numpy as np
@@ -328,13 +355,20 @@ for i in store.missing():
     print(i, flush=True)
     time.sleep(0.02)
 """
+)
 
 
 def run_child(d: Path, slow_at: int) -> subprocess.Popen:
     code = f"CONFIG = {CONFIG!r}\nVERSIONS = {VERSIONS!r}\nN = {N}\n" + CHILD
     env = {**os.environ, "PYTHONPATH": str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", "")}
-    return subprocess.Popen([sys.executable, "-c", code, str(d), str(slow_at)], cwd=REPO, env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    return subprocess.Popen(
+        [sys.executable, "-c", code, str(d), str(slow_at)],
+        cwd=REPO,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
 
 
 def wait_for(cond, timeout=20.0) -> None:
@@ -352,8 +386,11 @@ def test_kill9_and_resume(tmp_path, mode):
     proc = run_child(d, slow_at=3 if mode == "mid-write" else -1)
     try:
         if mode == "mid-write":  # deterministic: killed while chunk 3's temp file is half written
-            wait_for(lambda: (d / "chunks").is_dir() and any(p.name.startswith(".chunk_00003")
-                                                             for p in (d / "chunks").iterdir()))
+            wait_for(
+                lambda: (
+                    (d / "chunks").is_dir() and any(p.name.startswith(".chunk_00003") for p in (d / "chunks").iterdir())
+                )
+            )
             time.sleep(0.05)
         else:  # killed wherever it happens to be after a few chunks
             for _ in range(3):

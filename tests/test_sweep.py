@@ -1,6 +1,7 @@
 """Tests for ridax.sweep and `ridax sweep`: one compile for a whole grid, bit-identity with
 ridax.run, kill -9 / Ctrl-C and resume, refusal of bad input and of damaged directories (exit
 2, nothing changed), bounded memory, two host devices and two jax.distributed processes."""
+
 from __future__ import annotations
 
 import dataclasses
@@ -24,6 +25,7 @@ import pytest
 import ridax
 from ridax import cli, tasks
 from ridax import sweep as sweep_lib
+from ridax.sweep import grid as sweep_grid, manifest as sweep_manifest
 from ridax.store import StoreError
 
 REPO = Path(__file__).resolve().parents[1]
@@ -31,8 +33,21 @@ STEPS = 25
 N_SEEDS = 10
 CHUNK = 4  # 3 chunks, the last one padded from 2 seeds to 4
 GRID = {"learner.action_rate": [0.3, 0.5], "collision.sustain": [1, 3]}
-CLI_ARGS = ["sweep", "task1", "--seeds", str(N_SEEDS), "--steps", str(STEPS), "--chunk-seeds", str(CHUNK),
-            "--grid", "learner.action_rate=0.3,0.5", "--grid", "collision.sustain=1,3", "--no-progress"]
+CLI_ARGS = [
+    "sweep",
+    "task1",
+    "--seeds",
+    str(N_SEEDS),
+    "--steps",
+    str(STEPS),
+    "--chunk-seeds",
+    str(CHUNK),
+    "--grid",
+    "learner.action_rate=0.3,0.5",
+    "--grid",
+    "collision.sustain=1,3",
+    "--no-progress",
+]
 SWEEP_CODE = f"""
 def run(out, **kw):
     import ridax  # imported late: jax.distributed.initialize() must come before the backend starts
@@ -51,13 +66,17 @@ def point_config(point: dict):
     config = tasks.task1()
     return config.replace(
         learner=dataclasses.replace(config.learner, action_rate=point["learner.action_rate"]),
-        reflexes=(dataclasses.replace(config.reflexes[0], sustain=point["collision.sustain"]),))
+        reflexes=(dataclasses.replace(config.reflexes[0], sustain=point["collision.sustain"]),),
+    )
 
 
 def digest(directory: Path) -> dict[str, str]:
     """SHA-256 of every file under `directory`."""
-    return {str(p.relative_to(directory)): hashlib.sha256(p.read_bytes()).hexdigest()
-            for p in sorted(directory.rglob("*")) if p.is_file()}
+    return {
+        str(p.relative_to(directory)): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(directory.rglob("*"))
+        if p.is_file()
+    }
 
 
 def assert_same_arrays(a: dict, b: dict) -> None:
@@ -85,8 +104,7 @@ def grid_sweep(tmp_path_factory):
     logger.addHandler(handler)
     jax.config.update("jax_log_compiles", True)
     try:
-        result = ridax.sweep("task1", seeds=N_SEEDS, steps=STEPS, grid=GRID, out=out, chunk_seeds=CHUNK,
-                             progress=True)
+        result = ridax.sweep("task1", seeds=N_SEEDS, steps=STEPS, grid=GRID, out=out, chunk_seeds=CHUNK, progress=True)
     finally:
         jax.config.update("jax_log_compiles", False)
         logger.removeHandler(handler)
@@ -114,12 +132,20 @@ def count_compiles(fn):
 def test_param_names_and_set_param():
     config = tasks.task1()
     names = sweep_lib.param_names(config)
-    assert {"learner.action_rate", "learner.feature_trace", "collision.sustain", "collision.reinforcement",
-            "collision_reinforcement"} <= set(names)
+    assert {
+        "learner.action_rate",
+        "learner.feature_trace",
+        "collision.sustain",
+        "collision.reinforcement",
+        "collision_reinforcement",
+    } <= set(names)
     params = sweep_lib.set_param(config, config.params(), "collision.sustain", 4)
     assert params.reflexes[0].sustain.dtype == np.int32 and int(params.reflexes[0].sustain) == 4
-    assert sweep_lib.param_names(tasks.task0()) == ["collision.reinforcement", "collision.sustain",
-                                                    "collision_reinforcement"]
+    assert sweep_lib.param_names(tasks.task0()) == [
+        "collision.reinforcement",
+        "collision.sustain",
+        "collision_reinforcement",
+    ]
 
 
 def test_function_reflex_parameters_are_sweepable():
@@ -128,18 +154,17 @@ def test_function_reflex_parameters_are_sweepable():
     from ridax.reflexes import Proposal, from_function
 
     def forward(params, senses, da_action, u):
-        return Proposal(active=senses["sonar"][8] > 0, action=jnp.int32(2),
-                        reinforcement=jnp.float32(params["reward"]))
+        return Proposal(active=senses["sonar"][8] > 0, action=jnp.int32(2), reinforcement=jnp.float32(params["reward"]))
 
     config = tasks.task1()
     config = config.replace(reflexes=config.reflexes + (from_function("forward", rank=1, fn=forward, reward=0.5),))
     assert "forward.reward" in sweep_lib.param_names(config)
-    grid = sweep_lib._normalise_grid(config, {"forward.reward": ["0.25", 2]})
+    grid = sweep_grid._normalise_grid(config, {"forward.reward": ["0.25", 2]})
     assert grid == {"forward.reward": [0.25, 2.0]}
-    stacked = sweep_lib._grid_params(config, sweep_lib.grid_points(grid))
+    stacked = sweep_grid._grid_params(config, sweep_lib.grid_points(grid))
     assert np.array_equal(stacked.reflexes[0]["reward"], np.float32([0.25, 2.0]))  # rank 1 comes first
     with pytest.raises(ValueError, match="forward.reward: expected a number"):
-        sweep_lib._normalise_grid(config, {"forward.reward": [True]})
+        sweep_grid._normalise_grid(config, {"forward.reward": [True]})
 
 
 def test_grid_is_one_compile_and_matches_separate_runs(grid_sweep):
@@ -188,12 +213,18 @@ def test_store_read_all_matches_load(grid_sweep):
 
 def test_new_values_and_explicit_seeds_reuse_the_program(grid_sweep, tmp_path):
     other = {"learner.action_rate": [0.1, 0.9], "collision.sustain": [2, 5]}
-    _, n = count_compiles(lambda: ridax.sweep("task1", seeds=N_SEEDS, steps=STEPS, grid=other, out=tmp_path / "v",
-                                              chunk_seeds=CHUNK, progress=False))
+    _, n = count_compiles(
+        lambda: ridax.sweep(
+            "task1", seeds=N_SEEDS, steps=STEPS, grid=other, out=tmp_path / "v", chunk_seeds=CHUNK, progress=False
+        )
+    )
     assert n == 0  # traced hyperparameters: other values, no compile
     seeds = [7, 3, 9, 2, 5]  # not a range: stored in seeds.npz; each seed's results as in the full sweep
-    result, n = count_compiles(lambda: ridax.sweep("task1", seeds=seeds, steps=STEPS, grid=GRID, out=tmp_path / "s",
-                                                   chunk_seeds=CHUNK, progress=False))
+    result, n = count_compiles(
+        lambda: ridax.sweep(
+            "task1", seeds=seeds, steps=STEPS, grid=GRID, out=tmp_path / "s", chunk_seeds=CHUNK, progress=False
+        )
+    )
     assert n == 0 and (tmp_path / "s" / "seeds.npz").is_file() and result.record["seeds"]["range"] is None
     arrays, full = sweep_lib.open_sweep(tmp_path / "s").load(), grid_sweep[0].load()
     assert np.array_equal(arrays["seeds"], seeds)
@@ -216,8 +247,9 @@ def test_manifest_records_config_versions_and_seeds(grid_sweep):
 def test_rerun_of_a_complete_sweep_changes_nothing(grid_sweep):
     result, _ = grid_sweep
     before = digest(result.directory)
-    again, n = count_compiles(lambda: ridax.sweep("task1", seeds=N_SEEDS, steps=STEPS, grid=GRID,
-                                                  out=result.directory, progress=False))  # chunking from the store
+    again, n = count_compiles(
+        lambda: ridax.sweep("task1", seeds=N_SEEDS, steps=STEPS, grid=GRID, out=result.directory, progress=False)
+    )  # chunking from the store
     assert n == 0 and digest(result.directory) == before and again.points == result.points
 
 
@@ -236,7 +268,7 @@ def _exec_forward(op="sin", scale=1.0, limit=0.5):
 
 
 def test_function_identity_is_name_and_code_hash():
-    identity = sweep_lib._function_identity
+    identity = sweep_manifest._function_identity
     base = identity(_exec_forward())
     assert base["function"].endswith(".forward") and len(base["code_sha256"]) == 64
     assert identity(_exec_forward()) == base  # another function object of the same code: same identity
@@ -247,6 +279,7 @@ def test_function_identity_is_name_and_code_hash():
     def closure(k, text):
         def inner(x):
             return x * k + len(text)
+
         return inner
 
     assert identity(closure(2, "a")) == identity(closure(2, "a"))
@@ -261,7 +294,7 @@ def test_function_identity_is_name_and_code_hash():
     nested_edited.__qualname__ = nested.__qualname__
     assert identity(nested)["function"] == identity(nested_edited)["function"]
     assert identity(nested) != identity(nested_edited)  # a constant of a nested code object
-    described = sweep_lib._describe({"fn": nested})
+    described = sweep_manifest._describe({"fn": nested})
     assert described == {"fn": identity(nested)}  # what the manifest records for a function
 
 
@@ -271,14 +304,12 @@ def test_edited_function_reflex_is_refused_on_resume(tmp_path):
     from ridax.reflexes import Proposal, from_function
 
     def forward(params, senses, da_action, u):
-        return Proposal(active=senses["sonar"][8] > 0, action=jnp.int32(2),
-                        reinforcement=jnp.float32(params["reward"]))
+        return Proposal(active=senses["sonar"][8] > 0, action=jnp.int32(2), reinforcement=jnp.float32(params["reward"]))
 
     original = forward
 
     def forward(params, senses, da_action, u):  # noqa: F811 -- edited: same qualified name, another action
-        return Proposal(active=senses["sonar"][8] > 0, action=jnp.int32(1),
-                        reinforcement=jnp.float32(params["reward"]))
+        return Proposal(active=senses["sonar"][8] > 0, action=jnp.int32(1), reinforcement=jnp.float32(params["reward"]))
 
     assert original.__qualname__ == forward.__qualname__ and original.__module__ == forward.__module__
     base = tasks.task1()
@@ -300,21 +331,39 @@ def test_edited_function_reflex_is_refused_on_resume(tmp_path):
 
 
 # ---------------------------------------------------------------------------- bad input: exit 2, nothing damaged
-@pytest.mark.parametrize("argv, words", [
-    (["sweep", "task9", "--seeds", "4", "--steps", "5"], "unknown task 'task9'"),
-    (["sweep", "task1", "--seeds", "4", "--steps", "5", "--grid", "learner.nope=1"], "unknown hyperparameter 'learner.nope'"),
-    (["sweep", "task1", "--seeds", "4", "--steps", "5", "--grid", "collision.sustain=1,2.5"], "expected an integer, got '2.5'"),
-    (["sweep", "task1", "--seeds", "4", "--steps", "5", "--grid", "learner.action_rate=fast"], "expected a number"),
-    (["sweep", "task1", "--seeds", "4", "--steps", "5", "--grid", "learner.action_rate=0.5,1.5"], "1.5 is above the allowed range"),
-    (["sweep", "task1", "--seeds", "4", "--steps", "5", "--grid", "collision.sustain=0"], "below the allowed minimum 1"),
-    (["sweep", "task1", "--seeds", "0", "--steps", "5"], "--seeds: must be at least 1"),
-    (["sweep", "task1", "--seeds", "4", "--steps", "many"], "--steps: expected an integer"),
-    (["sweep", "task1", "--seeds", "4", "--steps", "5", "--grid", "learner.action_rate"], "expected NAME=V1,V2"),
-    (["sweep", "task1", "--steps", "5"], "required: --seeds"),
-    (["sweep", "task1", "--seeds", "4", "--steps", "5", "--coordinator", "localhost:1"], "go together"),
-    # in this process JAX has long started: jax.distributed.initialize() can no longer run first
-    (["sweep", "task1", "--seeds", "4", "--steps", "5", "--distributed"], "jax.distributed.initialize() must come first"),
-])
+@pytest.mark.parametrize(
+    "argv, words",
+    [
+        (["sweep", "task9", "--seeds", "4", "--steps", "5"], "unknown task 'task9'"),
+        (
+            ["sweep", "task1", "--seeds", "4", "--steps", "5", "--grid", "learner.nope=1"],
+            "unknown hyperparameter 'learner.nope'",
+        ),
+        (
+            ["sweep", "task1", "--seeds", "4", "--steps", "5", "--grid", "collision.sustain=1,2.5"],
+            "expected an integer, got '2.5'",
+        ),
+        (["sweep", "task1", "--seeds", "4", "--steps", "5", "--grid", "learner.action_rate=fast"], "expected a number"),
+        (
+            ["sweep", "task1", "--seeds", "4", "--steps", "5", "--grid", "learner.action_rate=0.5,1.5"],
+            "1.5 is above the allowed range",
+        ),
+        (
+            ["sweep", "task1", "--seeds", "4", "--steps", "5", "--grid", "collision.sustain=0"],
+            "below the allowed minimum 1",
+        ),
+        (["sweep", "task1", "--seeds", "0", "--steps", "5"], "--seeds: must be at least 1"),
+        (["sweep", "task1", "--seeds", "4", "--steps", "many"], "--steps: expected an integer"),
+        (["sweep", "task1", "--seeds", "4", "--steps", "5", "--grid", "learner.action_rate"], "expected NAME=V1,V2"),
+        (["sweep", "task1", "--steps", "5"], "required: --seeds"),
+        (["sweep", "task1", "--seeds", "4", "--steps", "5", "--coordinator", "localhost:1"], "go together"),
+        # in this process JAX has long started: jax.distributed.initialize() can no longer run first
+        (
+            ["sweep", "task1", "--seeds", "4", "--steps", "5", "--distributed"],
+            "jax.distributed.initialize() must come first",
+        ),
+    ],
+)
 def test_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path, capsys, argv, words):
     out = tmp_path / "never"
     argv = argv + ["--out", str(out)] if "--out" not in argv else argv
@@ -394,13 +443,29 @@ def test_help(capsys):
 
 
 # ---------------------------------------------------------------------------- kill -9, Ctrl-C, resume
-KILL_ARGS = ["task1", "--seeds", "4096", "--steps", "100", "--chunk-seeds", "256", "--grid",
-             "collision.sustain=1,2", "--no-progress"]
+KILL_ARGS = [
+    "task1",
+    "--seeds",
+    "4096",
+    "--steps",
+    "100",
+    "--chunk-seeds",
+    "256",
+    "--grid",
+    "collision.sustain=1,2",
+    "--no-progress",
+]
 
 
 def start_cli(out: Path) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "ridax", "sweep", *KILL_ARGS, "--out", str(out)], cwd=REPO,
-                            env=child_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    return subprocess.Popen(
+        [sys.executable, "-m", "ridax", "sweep", *KILL_ARGS, "--out", str(out)],
+        cwd=REPO,
+        env=child_env(),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
 
 
 def chunk_files(out: Path) -> list[str]:
@@ -437,8 +502,15 @@ def test_kill_9_and_ctrl_c_then_resume_give_identical_results(tmp_path):
     assert proc.returncode == 0, err
     assert len(chunk_files(out)) == 16 and not [p for p in (out / "chunks").iterdir() if p.name.startswith(".")]
 
-    reference = ridax.sweep("task1", seeds=4096, steps=100, grid={"collision.sustain": [1, 2]},
-                            out=tmp_path / "uninterrupted", chunk_seeds=256, progress=False)
+    reference = ridax.sweep(
+        "task1",
+        seeds=4096,
+        steps=100,
+        grid={"collision.sustain": [1, 2]},
+        out=tmp_path / "uninterrupted",
+        chunk_seeds=256,
+        progress=False,
+    )
     assert_same_arrays(sweep_lib.open_sweep(out).load(), reference.load())
     killed = json.loads((out / "manifest.json").read_text())
     clean = json.loads((tmp_path / "uninterrupted" / "manifest.json").read_text())
@@ -457,8 +529,14 @@ print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
 def test_memory_is_bounded_in_the_number_of_seeds(tmp_path):
     peaks = {}
     for n in (10_000, 100_000):
-        proc = subprocess.run([sys.executable, "-c", MEMORY_CODE, str(n), str(tmp_path / str(n))], cwd=REPO,
-                              env=child_env(), capture_output=True, text=True, timeout=300)
+        proc = subprocess.run(
+            [sys.executable, "-c", MEMORY_CODE, str(n), str(tmp_path / str(n))],
+            cwd=REPO,
+            env=child_env(),
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
         assert proc.returncode == 0, proc.stderr
         peaks[n] = int(proc.stdout.split()[-1]) * 1024  # ru_maxrss is in KiB on Linux
     # one arena carries ~3.4 KB of state: running 100k seeds at once would add ~340 MB
@@ -474,21 +552,29 @@ def test_two_host_devices_are_bit_identical_to_one(grid_sweep, tmp_path):
         run(sys.argv[1])
         run(sys.argv[1] + "_odd", chunk_seeds=5)  # 5 seeds per chunk: padded to 6 for two shards
     """)
-    proc = subprocess.run([sys.executable, "-c", code, str(tmp_path / "two")], cwd=REPO, capture_output=True,
-                          text=True, timeout=300,
-                          env=child_env(XLA_FLAGS="--xla_force_host_platform_device_count=2"))
+    proc = subprocess.run(
+        [sys.executable, "-c", code, str(tmp_path / "two")],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env=child_env(XLA_FLAGS="--xla_force_host_platform_device_count=2"),
+    )
     assert proc.returncode == 0, proc.stderr
     assert_same_arrays(sweep_lib.open_sweep(tmp_path / "two").load(), grid_sweep[0].load())
     assert_same_arrays(sweep_lib.open_sweep(tmp_path / "two_odd").load(), grid_sweep[0].load())
 
 
-DISTRIBUTED_CODE = SWEEP_CODE + """
+DISTRIBUTED_CODE = (
+    SWEEP_CODE
+    + """
 import sys, jax
 jax.distributed.initialize(coordinator_address=sys.argv[1], num_processes=2, process_id=int(sys.argv[2]))
 assert jax.process_count() == 2
 result = run(sys.argv[3])
 print("process", jax.process_index(), "points", len(result.points))
 """
+)
 
 
 def free_port() -> int:
@@ -499,8 +585,17 @@ def free_port() -> int:
 
 def test_two_jax_distributed_processes_match_one(grid_sweep, tmp_path):
     out, address = tmp_path / "distributed", f"localhost:{free_port()}"
-    procs = [subprocess.Popen([sys.executable, "-c", DISTRIBUTED_CODE, address, str(i), str(out)], cwd=REPO, env=child_env(),
-                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for i in range(2)]
+    procs = [
+        subprocess.Popen(
+            [sys.executable, "-c", DISTRIBUTED_CODE, address, str(i), str(out)],
+            cwd=REPO,
+            env=child_env(),
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        for i in range(2)
+    ]
     try:
         outputs = [p.communicate(timeout=240) for p in procs]
     finally:

@@ -17,7 +17,9 @@ SEEDS, STEPS, ALPHA = 256, 100, 0.01
 def collisions():
     """bool [SEEDS, STEPS] per vehicle."""
     vehicles = {"RIDA": tasks.task1(), "RI-only": tasks.task0(), "DA-only": tasks.task1(ri=False)}
-    return {name: np.asarray(ridax.run(config, seeds=SEEDS, steps=STEPS).collisions) for name, config in vehicles.items()}
+    return {
+        name: np.asarray(ridax.run(config, seeds=SEEDS, steps=STEPS).collisions) for name, config in vehicles.items()
+    }
 
 
 def totals(collisions, name):
@@ -25,12 +27,16 @@ def totals(collisions, name):
 
 
 def test_rida_collides_less_than_the_reflexes_alone(collisions):
-    result = stats.ttest_ind(totals(collisions, "RIDA"), totals(collisions, "RI-only"), equal_var=False, alternative="less")
+    result = stats.ttest_ind(
+        totals(collisions, "RIDA"), totals(collisions, "RI-only"), equal_var=False, alternative="less"
+    )
     assert result.pvalue < ALPHA
 
 
 def test_reflexes_alone_collide_less_than_the_da_alone(collisions):
-    result = stats.ttest_ind(totals(collisions, "RI-only"), totals(collisions, "DA-only"), equal_var=False, alternative="less")
+    result = stats.ttest_ind(
+        totals(collisions, "RI-only"), totals(collisions, "DA-only"), equal_var=False, alternative="less"
+    )
     assert result.pvalue < ALPHA
 
 

@@ -1,4 +1,5 @@
 """ridax.ReflexWrapper: RIs with a precedence in front of any policy on a gymnax-style environment."""
+
 from __future__ import annotations
 
 import gymnax
@@ -20,8 +21,12 @@ def cartpole():
 def _balance(threshold=0.05):
     def fn(params, senses, below, u):
         theta = senses["obs"][2]
-        return Proposal(active=jnp.abs(theta) > params["threshold"],
-                        action=jnp.where(theta > 0, 1, 0).astype(jnp.int32), reinforcement=jnp.float32(-1.0))
+        return Proposal(
+            active=jnp.abs(theta) > params["threshold"],
+            action=jnp.where(theta > 0, 1, 0).astype(jnp.int32),
+            reinforcement=jnp.float32(-1.0),
+        )
+
     return from_function("balance", rank=1, fn=fn, threshold=threshold)
 
 
@@ -69,8 +74,9 @@ def test_reward_modes(cartpole, mode):
     rewards, info = _rollout(wrapped, wrapped.default_params, 0, steps=60)
     won, ri = np.asarray(info["winner"]) > 0, np.asarray(info["ri_reinforcement"])
     base = 1.0  # CartPole pays 1 per step
-    want = {"env": np.full(won.shape, base), "add": base + np.where(won, ri, 0.0),
-            "replace": np.where(won, ri, base)}[mode]
+    want = {"env": np.full(won.shape, base), "add": base + np.where(won, ri, 0.0), "replace": np.where(won, ri, base)}[
+        mode
+    ]
     np.testing.assert_allclose(rewards, want)
 
 

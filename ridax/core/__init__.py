@@ -9,9 +9,38 @@
 """
 
 from ridax.core.arbitration import Arbitration, arbitrate, inhibitions, select
-from ridax.core.step import (Decision, RidaState, cascade, check_actions, check_ranks, check_reflexes, decide,
-                             init_state, reinforce, rida_step)
+from ridax.core.step import (
+    Decision,
+    RidaState,
+    cascade,
+    check_actions,
+    check_ranks,
+    check_reflexes,
+    decide,
+    init_state,
+    reinforce,
+    rida_step,
+)
 from ridax.core.types import KnownDivergence, Learner, Proposal, Reflex, Teacher
 
-__all__ = ["Arbitration", "Decision", "KnownDivergence", "Learner", "Proposal", "Reflex", "RidaState", "Teacher", "arbitrate",
-           "cascade", "check_actions", "check_ranks", "check_reflexes", "decide", "init_state", "inhibitions", "reinforce", "rida_step", "select"]
+__all__ = [
+    "Arbitration",
+    "Decision",
+    "KnownDivergence",
+    "Learner",
+    "Proposal",
+    "Reflex",
+    "RidaState",
+    "Teacher",
+    "arbitrate",
+    "cascade",
+    "check_actions",
+    "check_ranks",
+    "check_reflexes",
+    "decide",
+    "init_state",
+    "inhibitions",
+    "reinforce",
+    "rida_step",
+    "select",
+]

@@ -69,10 +69,15 @@ def arbitrate(da_action, proposals: Sequence[Proposal]) -> Arbitration:
     """
     proposals = tuple(proposals)
     if not proposals:
-        return Arbitration(action=da_action, reinforcement=jnp.float32(0.0), winner=jnp.int32(0),
-                           inhibited=jnp.zeros((0,), bool))
+        return Arbitration(
+            action=da_action, reinforcement=jnp.float32(0.0), winner=jnp.int32(0), inhibited=jnp.zeros((0,), bool)
+        )
     active = jnp.stack([jnp.asarray(p.active, bool) for p in proposals], -1)
-    action, reinforcement, winner = da_action, jnp.zeros(active.shape[:-1], jnp.float32), jnp.zeros(active.shape[:-1], jnp.int32)
+    action, reinforcement, winner = (
+        da_action,
+        jnp.zeros(active.shape[:-1], jnp.float32),
+        jnp.zeros(active.shape[:-1], jnp.int32),
+    )
     for k, p in enumerate(proposals, start=1):  # a higher rank overrides what is below it
         action = select(p.active, p.action, action)
         reinforcement = jnp.where(p.active, jnp.asarray(p.reinforcement, jnp.float32), reinforcement)

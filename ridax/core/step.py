@@ -55,12 +55,23 @@ class RidaState:
 def init_state(learner_state, reflex_states: Sequence, action_like) -> RidaState:
     """A RidaState with no reinforcement pending; ``action_like``: the world's action pytree."""
     no_action = jax.tree.map(lambda a: jnp.full(jnp.shape(a), -1, jnp.asarray(a).dtype), action_like)
-    return RidaState(learner=learner_state, reflexes=tuple(reflex_states), reinforcement=jnp.float32(0.0),
-                     teacher=Teacher(taught=jnp.bool_(False), action=no_action))
+    return RidaState(
+        learner=learner_state,
+        reflexes=tuple(reflex_states),
+        reinforcement=jnp.float32(0.0),
+        teacher=Teacher(taught=jnp.bool_(False), action=no_action),
+    )
 
 
-def cascade(reflexes: Sequence[Reflex], params: Sequence, states: Sequence, senses: dict, da_action,
-            noise: Sequence, probe: Callable | None = None):
+def cascade(
+    reflexes: Sequence[Reflex],
+    params: Sequence,
+    states: Sequence,
+    senses: dict,
+    da_action,
+    noise: Sequence,
+    probe: Callable | None = None,
+):
     """Each RI's proposal in rank order (lowest first). RI_k sees ``below``, the action that
     would reach the actuators without it, and ``probe(below)``'s senses merged into its own.
 
@@ -79,27 +90,52 @@ def cascade(reflexes: Sequence[Reflex], params: Sequence, states: Sequence, sens
     return tuple(proposals), tuple(new_states), tuple(probes)
 
 
-def decide(reflexes: Sequence[Reflex], params: Sequence, states: Sequence, senses: dict, da_action,
-           noise: Sequence, probe: Callable | None = None):
+def decide(
+    reflexes: Sequence[Reflex],
+    params: Sequence,
+    states: Sequence,
+    senses: dict,
+    da_action,
+    noise: Sequence,
+    probe: Callable | None = None,
+):
     """Cascade then arbitrate: (:class:`Decision`, new reflex states)."""
     proposals, states, probes = cascade(reflexes, params, states, senses, da_action, noise, probe)
     arb = arbitrate(da_action, proposals)
     differs = [jnp.any(a != b) for a, b in zip(jax.tree.leaves(arb.action), jax.tree.leaves(da_action))]
     overrode = jnp.stack(differs).any() if differs else jnp.bool_(False)
-    return Decision(action=arb.action, da_action=da_action, reinforcement=arb.reinforcement, winner=arb.winner,
-                    overrode=overrode, proposals=proposals, probes=probes), states
+    return Decision(
+        action=arb.action,
+        da_action=da_action,
+        reinforcement=arb.reinforcement,
+        winner=arb.winner,
+        overrode=overrode,
+        proposals=proposals,
+        probes=probes,
+    ), states
 
 
-def rida_step(learner: Learner, reflexes: Sequence[Reflex], learner_params, reflex_params: Sequence,
-              state: RidaState, x, senses: dict, u_learner, u_reflexes: Sequence, probe: Callable | None = None):
+def rida_step(
+    learner: Learner,
+    reflexes: Sequence[Reflex],
+    learner_params,
+    reflex_params: Sequence,
+    state: RidaState,
+    x,
+    senses: dict,
+    u_learner,
+    u_reflexes: Sequence,
+    probe: Callable | None = None,
+):
     """One RIDA step up to the actuators: (:class:`Decision`, RidaState).
 
     The DA learns from the signals pending in ``state`` and acts on ``x``; the RIs cascade over
     its action and arbitration picks the one control. Call :func:`reinforce` once the world has
     rewarded the move.
     """
-    da_action, learner_state = learner.step(learner_params, state.learner, x, state.reinforcement, u_learner,
-                                            teacher=state.teacher)
+    da_action, learner_state = learner.step(
+        learner_params, state.learner, x, state.reinforcement, u_learner, teacher=state.teacher
+    )
     decision, reflex_states = decide(reflexes, reflex_params, state.reflexes, senses, da_action, u_reflexes, probe)
     return decision, state.replace(learner=learner_state, reflexes=reflex_states)
 
@@ -108,8 +144,10 @@ def reinforce(state: RidaState, decision: Decision, reward) -> RidaState:
     """The step's one reinforcement to the DA (eq. 3-13): the winning RI's R_k, or, when the DA
     acted, ``reward`` (the world's reward for its own move). The DA learns from it next step."""
     won = decision.winner > 0
-    return state.replace(reinforcement=jnp.where(won, decision.reinforcement, reward).astype(jnp.float32),
-                         teacher=Teacher(taught=won, action=decision.action))
+    return state.replace(
+        reinforcement=jnp.where(won, decision.reinforcement, reward).astype(jnp.float32),
+        teacher=Teacher(taught=won, action=decision.action),
+    )
 
 
 def check_reflexes(reflexes: Sequence, senses_spec: dict, action_spec, where: str = "reflexes") -> tuple:
@@ -126,8 +164,9 @@ def check_ranks(reflexes: Sequence, where: str = "reflexes") -> None:
         raise ValueError(f"{where}: expected a tuple of reflexes, got {type(reflexes).__name__}")
     for reflex in reflexes:
         if not isinstance(reflex, Reflex):
-            raise ValueError(f"{where}: {reflex!r} is not a reflex (it needs name, rank, n_noise, params, init "
-                             "and propose)")
+            raise ValueError(
+                f"{where}: {reflex!r} is not a reflex (it needs name, rank, n_noise, params, init and propose)"
+            )
         rank = reflex.rank
         if isinstance(rank, bool) or not isinstance(rank, int) or rank < 1:
             raise ValueError(f"{where}: reflex {reflex.name!r} has rank {rank!r}; ranks are positive integers")
@@ -142,20 +181,33 @@ def check_actions(reflexes: Sequence, senses_spec: dict, action_spec, where: str
     """Each ``propose``, traced abstractly (``jax.eval_shape``) on ``senses_spec`` and
     ``action_spec`` (pytrees of ShapeDtypeStruct or arrays), runs and proposes actions of the
     world's structure, shapes and dtype kinds."""
-    want = jax.tree.map(lambda a: a if isinstance(a, jax.ShapeDtypeStruct)
-                        else jax.ShapeDtypeStruct(jnp.shape(a), jnp.asarray(a).dtype), action_spec)
+    want = jax.tree.map(
+        lambda a: (
+            a if isinstance(a, jax.ShapeDtypeStruct) else jax.ShapeDtypeStruct(jnp.shape(a), jnp.asarray(a).dtype)
+        ),
+        action_spec,
+    )
     for reflex in reflexes:
         try:
             proposal, _ = jax.eval_shape(
                 lambda p, s, senses, below, u, r=reflex: r.propose(p, s, senses, below, u),
-                reflex.params(), reflex.init(), senses_spec, want, jax.ShapeDtypeStruct((reflex.n_noise,), jnp.float32))
+                reflex.params(),
+                reflex.init(),
+                senses_spec,
+                want,
+                jax.ShapeDtypeStruct((reflex.n_noise,), jnp.float32),
+            )
         except Exception as error:  # noqa: BLE001 - reported with the reflex's name
-            raise ValueError(f"{where}: reflex {reflex.name!r} failed on this world's senses and actions: "
-                             f"{type(error).__name__}: {error}") from None
+            raise ValueError(
+                f"{where}: reflex {reflex.name!r} failed on this world's senses and actions: "
+                f"{type(error).__name__}: {error}"
+            ) from None
         got = Proposal(*proposal).action
         if not _same_layout(got, want):
-            raise ValueError(f"{where}: reflex {reflex.name!r} proposes actions shaped {_layout(got)}, but this "
-                             f"world's actions are {_layout(want)}")
+            raise ValueError(
+                f"{where}: reflex {reflex.name!r} proposes actions shaped {_layout(got)}, but this "
+                f"world's actions are {_layout(want)}"
+            )
 
 
 def _layout(tree) -> str:
@@ -168,5 +220,6 @@ def _same_layout(a, b) -> bool:
     if jax.tree.structure(a) != jax.tree.structure(b):
         return False
     kind = lambda x: "i" if jnp.dtype(x.dtype).kind in "iu" else jnp.dtype(x.dtype).kind  # noqa: E731
-    return all(tuple(x.shape) == tuple(y.shape) and kind(x) == kind(y)
-               for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b)))
+    return all(
+        tuple(x.shape) == tuple(y.shape) and kind(x) == kind(y) for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b))
+    )

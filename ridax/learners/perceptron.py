@@ -69,15 +69,21 @@ class Perceptron:
         return (n_inputs + 1) * N_ACTIONS
 
     def params(self) -> PerceptronParams:
-        return PerceptronParams(rate=jnp.float32(self.rate), action_noise=jnp.float32(self.action_noise),
-                                init_scale=jnp.float32(self.init_scale))
+        return PerceptronParams(
+            rate=jnp.float32(self.rate),
+            action_noise=jnp.float32(self.action_noise),
+            init_scale=jnp.float32(self.init_scale),
+        )
 
     def init(self, params: PerceptronParams, n_inputs: int, u_init) -> PerceptronState:
         w = signed(u_init, params.init_scale).reshape(n_inputs + 1, N_ACTIONS)
         size = self.buffer if self.mode == "offline" else 1
         return PerceptronState(
-            w=w, last_x=jnp.zeros(n_inputs + 1, jnp.float32), last_action=jnp.int32(-1),
-            examples=jnp.zeros((size, n_inputs + 1), jnp.float32), targets=jnp.full(size, -1, jnp.int32),
+            w=w,
+            last_x=jnp.zeros(n_inputs + 1, jnp.float32),
+            last_action=jnp.int32(-1),
+            examples=jnp.zeros((size, n_inputs + 1), jnp.float32),
+            targets=jnp.full(size, -1, jnp.int32),
             count=jnp.int32(0),
         )
 
@@ -123,5 +129,6 @@ class Perceptron:
             w = self._delta(params, w, state.last_x, target, own)
         inputs = jnp.append(x, 1.0)
         action = jnp.argmax(inputs @ w + signed(u, params.action_noise)).astype(jnp.int32)
-        return action, PerceptronState(w=w, last_x=inputs, last_action=action, examples=examples,
-                                       targets=targets, count=count)
+        return action, PerceptronState(
+            w=w, last_x=inputs, last_action=action, examples=examples, targets=targets, count=count
+        )

@@ -128,12 +128,18 @@ class RRNN:
         n, p = n_inputs, self.features
         weights = signed(u_init, 1.0)
         v = weights[: n * p].reshape(n, p)
-        w = weights[n * p: n * p + p * N_ACTIONS].reshape(p, N_ACTIONS)
-        critic_w = weights[n * p + p * N_ACTIONS: -1]
+        w = weights[n * p : n * p + p * N_ACTIONS].reshape(p, N_ACTIONS)
+        critic_w = weights[n * p + p * N_ACTIONS : -1]
         return RRNNState(
-            v=v, w=w, trace_v=jnp.zeros_like(v), trace_w=jnp.zeros_like(w),
-            critic_w=critic_w, critic_b=weights[-1], last_g=jnp.zeros(p, jnp.float32),
-            last_p=jnp.float32(0.0), pending=jnp.bool_(False),
+            v=v,
+            w=w,
+            trace_v=jnp.zeros_like(v),
+            trace_w=jnp.zeros_like(w),
+            critic_w=critic_w,
+            critic_b=weights[-1],
+            last_g=jnp.zeros(p, jnp.float32),
+            last_p=jnp.float32(0.0),
+            pending=jnp.bool_(False),
         )
 
     def features_of(self, params: RRNNParams, v, x, u_features):
@@ -145,7 +151,7 @@ class RRNN:
         padded = jnp.pad(f, n_hood, constant_values=-jnp.inf)
         hood_max = padded[: self.features]
         for shift in range(1, 2 * n_hood + 1):
-            hood_max = jnp.maximum(hood_max, padded[shift: shift + self.features])
+            hood_max = jnp.maximum(hood_max, padded[shift : shift + self.features])
         return jnp.where(f >= hood_max, f, 0.0)
 
     def end_phase(self, params: RRNNParams, state: RRNNState) -> RRNNState:
@@ -155,13 +161,17 @@ class RRNN:
         """Warnings for settings measured to drive the weights to NaN or inf (``scripts/health.py``:
         task 1, 1000 steps, 2048 seeds per setting). ``params`` may carry grid axes."""
         if self.critic == "printed":
-            return ["learner.critic='printed': App. C as printed went non-finite in 22-100% of seeds within 1000 "
-                    "task-1 steps at every rate measured (60% at the defaults): its traces multiply by the "
-                    "weights they update, so the updates feed back on themselves"]
+            return [
+                "learner.critic='printed': App. C as printed went non-finite in 22-100% of seeds within 1000 "
+                "task-1 steps at every rate measured (60% at the defaults): its traces multiply by the "
+                "weights they update, so the updates feed back on themselves"
+            ]
         rate = float(jnp.max(jnp.asarray(params.feature_rate)))
         if rate >= DIVERGENT_FEATURE_RATE:
-            return [f"learner.feature_rate={rate:g}: at 0.5 0.2% of seeds went non-finite within 1000 task-1 "
-                    "steps, at 0.7 99.7%, at 1.0 100%"]
+            return [
+                f"learner.feature_rate={rate:g}: at 0.5 0.2% of seeds went non-finite within 1000 task-1 "
+                "steps, at 0.7 99.7%, at 1.0 100%"
+            ]
         return []
 
     def act(self, state: RRNNState, x):
@@ -185,7 +195,7 @@ class RRNN:
         v = state.v + params.feature_rate * internal * state.trace_v
         w = state.w + params.action_rate * internal * state.trace_w
 
-        a = g @ w + signed(u[self.features:], params.action_noise)
+        a = g @ w + signed(u[self.features :], params.action_noise)
         action = jnp.argmax(a).astype(jnp.int32)
 
         chosen = jnp.zeros(N_ACTIONS, jnp.float32).at[action].set(1.0)
@@ -197,7 +207,14 @@ class RRNN:
         trace_v = params.feature_trace * state.trace_v + (1.0 - params.feature_trace) * eligibility_v
         trace_w = params.action_trace * state.trace_w + (1.0 - params.action_trace) * eligibility_w
         new_state = RRNNState(
-            v=v, w=w, trace_v=trace_v, trace_w=trace_w, critic_w=critic_w, critic_b=critic_b,
-            last_g=g, last_p=p_now, pending=jnp.bool_(True),
+            v=v,
+            w=w,
+            trace_v=trace_v,
+            trace_w=trace_w,
+            critic_w=critic_w,
+            critic_b=critic_b,
+            last_g=g,
+            last_p=p_now,
+            pending=jnp.bool_(True),
         )
         return action, new_state

@@ -61,23 +61,37 @@ Layout: :mod:`~ridax.sweep.grid` (hyperparameter names, grids), :mod:`~ridax.swe
 import sys
 import types
 
-# Re-exported: every name ridax.sweep had as one module (tests and tools use a few private ones).
-from ridax.sweep.chunking import (CHUNK_MEMORY_PER_DEVICE, SEED_ALIGN, TARGET_ARENAS_ACCELERATOR,  # noqa: F401
-                                  TARGET_ARENAS_PER_DEVICE, WORKING_FACTOR, _chunk_runs, _layout, _shapes,
-                                  _stored_chunking, auto_chunking)
-from ridax.sweep.grid import (_coerce, _components, _grid_params, _key_name, _lookup,  # noqa: F401
-                              _normalise_grid, _param_table, _point_config, _replace_spec, grid_points,
-                              param_names, set_param)
-from ridax.sweep.manifest import (BIN_FIELDS, EXTRA_FIELDS, SWEEP_FORMAT, SWEEP_KIND, _bin_dtype,  # noqa: F401
-                                  _describe, _function_identity, _record, _seed_description, _versions)
-from ridax.sweep.progress import _Progress  # noqa: F401
-from ridax.sweep.result import (SEEDS_FILE, SEEDS_FORMAT, SweepResult, _read_seeds,  # noqa: F401
-                                _result_from_record, _write_seeds, open_sweep)
-from ridax.sweep.run import (_compute, _create_or_open, _open_distributed, _process_info,  # noqa: F401
-                             _resolve_config, _resolve_devices, _todo, sweep)
+from ridax.sweep.chunking import (
+    CHUNK_MEMORY_PER_DEVICE,
+    SEED_ALIGN,
+    TARGET_ARENAS_ACCELERATOR,
+    TARGET_ARENAS_PER_DEVICE,
+    WORKING_FACTOR,
+    auto_chunking,
+)
+from ridax.sweep.grid import grid_points, param_names, set_param
+from ridax.sweep.manifest import BIN_FIELDS, EXTRA_FIELDS, SWEEP_FORMAT, SWEEP_KIND
+from ridax.sweep.result import SweepResult, open_sweep
+from ridax.sweep.run import sweep
 
-__all__ = ["sweep", "open_sweep", "SweepResult", "param_names", "set_param", "grid_points",
-           "auto_chunking", "BIN_FIELDS", "EXTRA_FIELDS"]
+__all__ = [
+    "sweep",
+    "open_sweep",
+    "SweepResult",
+    "param_names",
+    "set_param",
+    "grid_points",
+    "auto_chunking",
+    "BIN_FIELDS",
+    "EXTRA_FIELDS",
+    "SWEEP_FORMAT",
+    "SWEEP_KIND",
+    "CHUNK_MEMORY_PER_DEVICE",
+    "SEED_ALIGN",
+    "TARGET_ARENAS_ACCELERATOR",
+    "TARGET_ARENAS_PER_DEVICE",
+    "WORKING_FACTOR",
+]
 
 
 class _CallableModule(types.ModuleType):

@@ -29,8 +29,7 @@ def _shapes(config, steps: int) -> tuple[dict, int]:
 
     from ridax.engine import make_run_one
 
-    out = jax.eval_shape(make_run_one(config, steps, "bins"), jax.ShapeDtypeStruct((), jnp.uint32),
-                         config.params())
+    out = jax.eval_shape(make_run_one(config, steps, "bins"), jax.ShapeDtypeStruct((), jnp.uint32), config.params())
     nbytes = sum(int(np.prod(x.shape)) * np.dtype(x.dtype).itemsize for x in jax.tree.leaves(out))
     shapes = {f: tuple(getattr(out, f).shape) for f in BIN_FIELDS}
     for f in EXTRA_FIELDS:
@@ -39,8 +38,14 @@ def _shapes(config, steps: int) -> tuple[dict, int]:
     return shapes, nbytes
 
 
-def auto_chunking(n_seeds: int, n_points: int, bytes_per_arena: int, chunk_seeds: int | None = None,
-                  n_devices: int = 1, platform: str = "cpu") -> tuple[int, int]:
+def auto_chunking(
+    n_seeds: int,
+    n_points: int,
+    bytes_per_arena: int,
+    chunk_seeds: int | None = None,
+    n_devices: int = 1,
+    platform: str = "cpu",
+) -> tuple[int, int]:
     """(chunk_seeds, chunk_points) from the sizes and the devices, never from the free memory:
     about ``TARGET_ARENAS_PER_DEVICE`` arenas (seeds x grid points) per device and chunk, within
     ``CHUNK_MEMORY_PER_DEVICE``, seeds in multiples of SEED_ALIGN, chunks of equal size. With
@@ -92,8 +97,13 @@ def _stored_chunking(out: Path):
 def _layout(n_seeds: int, n_points: int, chunk_seeds: int, chunk_points: int) -> dict:
     n_seed_chunks = math.ceil(n_seeds / chunk_seeds)
     n_point_chunks = math.ceil(n_points / chunk_points)
-    return {"chunk_seeds": chunk_seeds, "chunk_points": chunk_points, "n_seed_chunks": n_seed_chunks,
-            "n_point_chunks": n_point_chunks, "n_chunks": n_seed_chunks * n_point_chunks}
+    return {
+        "chunk_seeds": chunk_seeds,
+        "chunk_points": chunk_points,
+        "n_seed_chunks": n_seed_chunks,
+        "n_point_chunks": n_point_chunks,
+        "n_chunks": n_seed_chunks * n_point_chunks,
+    }
 
 
 def _chunk_runs(i: int, layout: dict, n_seeds: int, n_points: int) -> int:

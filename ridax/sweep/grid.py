@@ -12,6 +12,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+
 def _key_name(key) -> str:
     for attr in ("name", "key", "idx"):
         if hasattr(key, attr):
@@ -41,8 +42,13 @@ def _param_table(config) -> dict[str, dict]:
         else:
             name = ".".join(keys)
             spec = (head, None, tuple(keys[1:]))
-        entry = {"index": index, "dtype": np.asarray(leaf).dtype, "shape": np.shape(leaf), "spec": spec,
-                 "path": jax.tree_util.keystr(path)}
+        entry = {
+            "index": index,
+            "dtype": np.asarray(leaf).dtype,
+            "shape": np.shape(leaf),
+            "spec": spec,
+            "path": jax.tree_util.keystr(path),
+        }
         if name in table:
             previous = table[name].get("ambiguous") or [table[name]["path"]]
             table[name] = {"ambiguous": previous + [entry["path"]]}
@@ -63,8 +69,10 @@ def _lookup(config, name: str, table=None) -> dict:
         raise ValueError(f"grid: unknown hyperparameter {name!r} for vehicle {config.name!r}; known: {known}")
     entry = table[name]
     if "ambiguous" in entry:
-        raise ValueError(f"grid: hyperparameter name {name!r} is ambiguous (components share a name: "
-                         f"{', '.join(entry['ambiguous'])}); give the components distinct names")
+        raise ValueError(
+            f"grid: hyperparameter name {name!r} is ambiguous (components share a name: "
+            f"{', '.join(entry['ambiguous'])}); give the components distinct names"
+        )
     return entry
 
 
@@ -148,7 +156,7 @@ def _point_config(config, assignment: Mapping[str, Any], table):
                 else:
                     original = tuple(getattr(config, head))
                     at = next(i for i, c in enumerate(original) if c is ranked[position])
-                    config = config.replace(**{head: original[:at] + (new,) + original[at + 1:]})
+                    config = config.replace(**{head: original[:at] + (new,) + original[at + 1 :]})
         except ValueError as error:
             raise ValueError(f"grid {name}={value!r}: {error}") from None
     return config, unresolved

@@ -16,8 +16,7 @@ import numpy as np
 from ridax.sweep.grid import grid_points
 
 #: Per-bin arrays of a Result, stored for every sweep.
-BIN_FIELDS = ("collisions_per_bin", "control_per_bin", "positive_per_bin", "negative_per_bin",
-              "overrides_per_bin")
+BIN_FIELDS = ("collisions_per_bin", "control_per_bin", "positive_per_bin", "negative_per_bin", "overrides_per_bin")
 #: Per-seed outcome arrays, stored when the run returns them: the per-leg arrays of a legs
 #: protocol, and the step each seed's DA went non-finite (-1: never).
 EXTRA_FIELDS = ("steps_to_light", "leg_collisions", "light_found", "nonfinite_at")
@@ -138,7 +137,8 @@ def _describe(obj, depth: int = 0):
     if obj is None or isinstance(obj, (bool, int, float, str)):
         return obj
     if isinstance(obj, (types.FunctionType, types.MethodType, functools.partial)) or (
-            callable(obj) and not isinstance(obj, type) and getattr(obj, "__wrapped__", None) is not None):
+        callable(obj) and not isinstance(obj, type) and getattr(obj, "__wrapped__", None) is not None
+    ):
         return _function_identity(obj)  # e.g. FunctionReflex.fn: the name alone misses an edited body
     if callable(obj):
         return f"{getattr(obj, '__module__', '?')}.{getattr(obj, '__qualname__', type(obj).__name__)}"
@@ -151,7 +151,8 @@ def _seed_description(seed_array: np.ndarray) -> dict:
     return {
         "count": int(len(s)),
         "range": [int(s[0]), int(s[0]) + int(len(s))] if is_range else None,
-        "first": int(s[0]), "last": int(s[-1]),
+        "first": int(s[0]),
+        "last": int(s[-1]),
         "sha256": hashlib.sha256(s.tobytes()).hexdigest(),
     }
 
@@ -162,8 +163,13 @@ def _versions() -> dict:
 
     import ridax
 
-    return {"ridax": ridax.__version__, "jax": jax.__version__, "jaxlib": jaxlib.__version__,
-            "numpy": np.__version__, "python": sys.version.split()[0]}
+    return {
+        "ridax": ridax.__version__,
+        "jax": jax.__version__,
+        "jaxlib": jaxlib.__version__,
+        "numpy": np.__version__,
+        "python": sys.version.split()[0],
+    }
 
 
 def _bin_dtype(bin_steps: int) -> str:
@@ -177,9 +183,17 @@ def _record(task_name, config, steps, seed_info, grid, layout, shapes) -> dict:
     dtype = _bin_dtype(config.bin_steps)
     arrays = {f: {"dtype": dtype if f in BIN_FIELDS else "int32", "shape": list(shapes[f])} for f in shapes}
     return {
-        "kind": SWEEP_KIND, "format": SWEEP_FORMAT, "task": task_name, "vehicle": _describe(config),
-        "steps": int(steps), "record": "bins", "bin_steps": int(config.bin_steps),
-        "components": list(config.components), "seeds": seed_info,
+        "kind": SWEEP_KIND,
+        "format": SWEEP_FORMAT,
+        "task": task_name,
+        "vehicle": _describe(config),
+        "steps": int(steps),
+        "record": "bins",
+        "bin_steps": int(config.bin_steps),
+        "components": list(config.components),
+        "seeds": seed_info,
         "grid": [[name, list(values)] for name, values in grid.items()],  # a list: JSON keeps its order
-        "n_points": len(grid_points(grid)), "chunks": layout, "arrays": arrays,
+        "n_points": len(grid_points(grid)),
+        "chunks": layout,
+        "arrays": arrays,
     }

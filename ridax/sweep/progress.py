@@ -15,9 +15,17 @@ class _Progress:
             from tqdm.auto import tqdm
 
             unit = "seed" if n_points == 1 else "seed-point"
-            self.bar = tqdm(total=total, initial=initial, unit=unit, unit_scale=True, file=sys.stderr,
-                            desc="sweep", dynamic_ncols=True, smoothing=0.1,
-                            mininterval=0.5 if sys.stderr.isatty() else 10.0)
+            self.bar = tqdm(
+                total=total,
+                initial=initial,
+                unit=unit,
+                unit_scale=True,
+                file=sys.stderr,
+                desc="sweep",
+                dynamic_ncols=True,
+                smoothing=0.1,
+                mininterval=0.5 if sys.stderr.isatty() else 10.0,
+            )
 
     def update(self, runs: int):
         self.done += runs

@@ -58,8 +58,10 @@ class SweepResult:
             raise StoreError(f"load: unknown arrays {unknown}; stored: {['seeds'] + self.fields}")
         missing = store.missing()
         if missing:
-            raise StoreError(f"sweep {self.directory} is incomplete: {len(missing)} of {store.n_chunks} "
-                             f"chunks missing; rerun the sweep to complete it")
+            raise StoreError(
+                f"sweep {self.directory} is incomplete: {len(missing)} of {store.n_chunks} "
+                f"chunks missing; rerun the sweep to complete it"
+            )
         layout = self.record["chunks"]
         n_points, n_seeds = len(self.points), len(self.seeds)
         out = {}
@@ -79,9 +81,9 @@ class SweepResult:
                 raise StoreError(f"chunk {i} of {self.directory} does not fit the sweep's layout")
             for k in keys:
                 if k == "seeds":
-                    out[k][s0:s0 + n] = chunk["seeds"]
+                    out[k][s0 : s0 + n] = chunk["seeds"]
                 else:
-                    out[k][points, s0:s0 + n] = chunk[k]
+                    out[k][points, s0 : s0 + n] = chunk[k]
         return out
 
     def totals(self) -> np.ndarray:
@@ -97,7 +99,7 @@ class SweepResult:
         for i in range(store.n_chunks):
             chunk = store.read_chunk(i)
             s0 = (i % layout["n_seed_chunks"]) * layout["chunk_seeds"]
-            out[chunk["points"], s0:s0 + len(chunk["seeds"])] = chunk["collisions_per_bin"].sum(-1, dtype=np.int32)
+            out[chunk["points"], s0 : s0 + len(chunk["seeds"])] = chunk["collisions_per_bin"].sum(-1, dtype=np.int32)
         return out
 
 
@@ -113,8 +115,15 @@ def _result_from_record(directory: Path, record: dict) -> SweepResult:
     if hashlib.sha256(np.ascontiguousarray(seeds, "<u4").tobytes()).hexdigest() != seeds_info["sha256"]:
         raise StoreError(f"the seeds of {directory} do not match the manifest's checksum")
     grid = {name: list(values) for name, values in record["grid"]}
-    return SweepResult(directory=Path(directory), task=record.get("task"), steps=int(record["steps"]),
-                       seeds=seeds, grid=grid, points=grid_points(grid), record=record)
+    return SweepResult(
+        directory=Path(directory),
+        task=record.get("task"),
+        steps=int(record["steps"]),
+        seeds=seeds,
+        grid=grid,
+        points=grid_points(grid),
+        record=record,
+    )
 
 
 def open_sweep(directory) -> SweepResult:

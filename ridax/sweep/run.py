@@ -24,8 +24,10 @@ def _resolve_config(task):
         return task, tasks.get(task)
     if isinstance(task, VehicleConfig):
         return None, task
-    raise ValueError(f"task: expected a task name ({', '.join(sorted(tasks.REGISTRY))}) or a VehicleConfig, "
-                     f"got {type(task).__name__}")
+    raise ValueError(
+        f"task: expected a task name ({', '.join(sorted(tasks.REGISTRY))}) or a VehicleConfig, "
+        f"got {type(task).__name__}"
+    )
 
 
 def _resolve_devices(devices):
@@ -40,9 +42,17 @@ def _process_info():
     return jax.process_index(), jax.process_count()
 
 
-def sweep(task, seeds, steps: int, grid: Mapping[str, Sequence] | None = None, out=None,
-          chunk_seeds: int | None = None, progress: bool = True, devices=None,
-          repair: bool = False) -> SweepResult:
+def sweep(
+    task,
+    seeds,
+    steps: int,
+    grid: Mapping[str, Sequence] | None = None,
+    out=None,
+    chunk_seeds: int | None = None,
+    progress: bool = True,
+    devices=None,
+    repair: bool = False,
+) -> SweepResult:
     """Run `task` over `seeds` x the `grid` for `steps` steps, chunk by chunk, into `out`.
 
     Args:
@@ -90,8 +100,9 @@ def sweep(task, seeds, steps: int, grid: Mapping[str, Sequence] | None = None, o
     seed_info = _seed_description(seed_array)
     n_seeds, n_points = len(seed_array), len(points)
     stored = _stored_chunking(out) if chunk_seeds is None else None
-    chunk_seeds, chunk_points = stored or auto_chunking(n_seeds, n_points, bytes_per_arena, chunk_seeds,
-                                                        len(devices), devices[0].platform)
+    chunk_seeds, chunk_points = stored or auto_chunking(
+        n_seeds, n_points, bytes_per_arena, chunk_seeds, len(devices), devices[0].platform
+    )
     chunk_seeds, chunk_points = min(chunk_seeds, n_seeds), min(max(1, chunk_points), n_points)
     layout = _layout(n_seeds, n_points, chunk_seeds, chunk_points)
     record = _record(task_name, config, steps, seed_info, grid, layout, shapes)
@@ -114,9 +125,13 @@ def sweep(task, seeds, steps: int, grid: Mapping[str, Sequence] | None = None, o
     result = _result_from_record(out, store.config)
     pending = set(todo)
     done_runs = sum(_chunk_runs(i, layout, n_seeds, n_points) for i in range(layout["n_chunks"]) if i not in pending)
-    bar = _Progress(progress and process == 0, n_seeds * n_points if n_processes == 1 else
-                    sum(_chunk_runs(i, layout, n_seeds, n_points) for i in mine),
-                    done_runs if n_processes == 1 else 0, steps, n_points)
+    bar = _Progress(
+        progress and process == 0,
+        n_seeds * n_points if n_processes == 1 else sum(_chunk_runs(i, layout, n_seeds, n_points) for i in mine),
+        done_runs if n_processes == 1 else 0,
+        steps,
+        n_points,
+    )
     try:
         _compute(store, config, steps, seed_array, grid_params, layout, record, mine, devices, bar)
     finally:
@@ -163,7 +178,10 @@ def _todo(store, repair: bool) -> list[int]:
         if not repair:
             raise CorruptChunkError(
                 f"{error} -- nothing was changed; rerun with --repair (repair=True) to delete and "
-                f"recompute the damaged chunk(s)", error.indices, error.paths) from None
+                f"recompute the damaged chunk(s)",
+                error.indices,
+                error.paths,
+            ) from None
         for i in error.indices:
             store.remove_chunk(i)
         done = set(store.completed(verify=True))
@@ -196,13 +214,18 @@ def _open_distributed(out, record, layout, seed_array, seed_info, repair, proces
     try:
         store = SweepStore.open(out) if process != 0 else store
         ok = store.config_hash == config_hash(record)
-        message = "" if ok else f"{out} as seen by process {process} holds another sweep (a shared filesystem is needed)"
+        message = (
+            "" if ok else f"{out} as seen by process {process} holds another sweep (a shared filesystem is needed)"
+        )
     except StoreError as error:
         ok, message = False, f"process {process}: {error} (a shared filesystem is needed)"
     oks = np.asarray(multihost_utils.process_allgather(np.int32(ok)))
     if not oks.all():
-        raise StoreError(message or f"process(es) {np.flatnonzero(oks == 0).tolist()} cannot see the sweep "
-                                    f"directory {out}; a shared filesystem is needed")
+        raise StoreError(
+            message
+            or f"process(es) {np.flatnonzero(oks == 0).tolist()} cannot see the sweep "
+            f"directory {out}; a shared filesystem is needed"
+        )
     return store, [int(i) for i in np.flatnonzero(todo_mask)]
 
 
@@ -232,14 +255,13 @@ def _compute(store, config, steps, seed_array, grid_params, layout, record, chun
                 mesh = jax.sharding.Mesh(np.array(devices), ("seeds",))
                 sharding = jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec())
             blocks.clear()
-            blocks[block] = (jax.device_put(params, sharding if sharding is not None else devices[0]),
-                             np.unique(index))
+            blocks[block] = (jax.device_put(params, sharding if sharding is not None else devices[0]), np.unique(index))
         return blocks[block]
 
     def dispatch(i):
         block, part = divmod(i, layout["n_seed_chunks"])
         s0 = part * chunk_seeds
-        seeds = seed_array[s0:s0 + chunk_seeds]
+        seeds = seed_array[s0 : s0 + chunk_seeds]
         padded = np.concatenate([seeds, np.repeat(seeds[-1:], chunk_seeds - len(seeds))])
         params, points = params_block(block)
         out = batched(shard_seeds(padded, devices), params)
@@ -251,8 +273,9 @@ def _compute(store, config, steps, seed_array, grid_params, layout, record, chun
         host = {f: np.asarray(jax.device_get(a))[:g, :n] for f, a in arrays.items()}
         chunk = {"seeds": seeds.astype(np.uint32), "points": points.astype(np.int32)}
         for f, a in host.items():
-            if dtypes[f] != a.dtype and (a.min(initial=0) < np.iinfo(dtypes[f]).min
-                                         or a.max(initial=0) > np.iinfo(dtypes[f]).max):
+            if dtypes[f] != a.dtype and (
+                a.min(initial=0) < np.iinfo(dtypes[f]).min or a.max(initial=0) > np.iinfo(dtypes[f]).max
+            ):
                 raise RuntimeError(f"{f} does not fit {dtypes[f]} (a bug: bins hold at most bin_steps)")
             chunk[f] = a.astype(dtypes[f])
         store.write_chunk(i, chunk)

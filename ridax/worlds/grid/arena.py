@@ -32,9 +32,7 @@ import numpy as np
 
 N_HEADINGS = 8
 #: (drow, dcol) of one step along each heading.
-DELTAS = np.array(
-    [(0, -1), (-1, -1), (-1, 0), (-1, 1), (0, 1), (1, 1), (1, 0), (1, -1)], dtype=np.int32
-)
+DELTAS = np.array([(0, -1), (-1, -1), (-1, 0), (-1, 1), (0, 1), (1, 1), (1, 0), (1, -1)], dtype=np.int32)
 ACTIONS = ("L", "LF", "F", "RF", "R")
 #: Heading change of each action, in 45-degree units.
 TURNS = np.array([-2, -1, 0, 1, 2], dtype=np.int32)
@@ -120,9 +118,7 @@ def _validate_rows(rows) -> None:
             raise ValueError(f"arena map: ragged rows: row {r} has {len(line)} cells, row 0 has {width}")
         for c, ch in enumerate(line):
             if ch not in _CELL_CHARS:
-                raise ValueError(
-                    f"arena map: unknown character {ch!r} at row {r}, column {c} (allowed: # . L S)"
-                )
+                raise ValueError(f"arena map: unknown character {ch!r} at row {r}, column {c} (allowed: # . L S)")
     if all(ch == "#" for line in rows for ch in line):
         raise ValueError("arena map: no free cell")
     if sum(line.count("L") for line in rows) > 1:

@@ -68,8 +68,10 @@ class ArenaEnv:
 
     @property
     def default_params(self) -> EnvParams:
-        return EnvParams(collision_reinforcement=float(self.config.collision_reinforcement),
-                         max_steps_in_episode=int(self.config.protocol_steps))
+        return EnvParams(
+            collision_reinforcement=float(self.config.collision_reinforcement),
+            max_steps_in_episode=int(self.config.protocol_steps),
+        )
 
     def action_space(self, params=None) -> spaces.Discrete:
         return spaces.Discrete(N_ACTIONS)

@@ -94,8 +94,9 @@ def photo_response(distance, threshold: float = 2.0, decay: float = 2.0):
     return np.where(distance <= threshold, linear, 0.5 * np.exp(-(distance - threshold) / decay))
 
 
-def light_intensity(walls: np.ndarray, light: tuple[int, int], threshold: float = 2.0,
-                    decay: float = 2.0) -> np.ndarray:
+def light_intensity(
+    walls: np.ndarray, light: tuple[int, int], threshold: float = 2.0, decay: float = 2.0
+) -> np.ndarray:
     """float32 [H, W, 8, 5]: what each light sensor of the ring reads from each pose.
 
     A sensor sees the light when the light is within 22.5 degrees of its direction (a
@@ -127,8 +128,9 @@ def light_intensity(walls: np.ndarray, light: tuple[int, int], threshold: float 
     return table
 
 
-def light_levels(intensity: np.ndarray, near_max: int = 1, middle_max: int = 5,
-                 threshold: float = 2.0, decay: float = 2.0) -> np.ndarray:
+def light_levels(
+    intensity: np.ndarray, near_max: int = 1, middle_max: int = 5, threshold: float = 2.0, decay: float = 2.0
+) -> np.ndarray:
     """int32 [H, W, 8, 5]: intensity quantised near/middle/far at the sonar's distance bounds.
 
     A sensor that sees no light reads far.

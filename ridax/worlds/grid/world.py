@@ -65,8 +65,11 @@ class GridWorld:
     def senses_spec(self) -> dict:
         """The shapes and dtypes of :meth:`sense` and :meth:`probe`'s readings (no tables built)."""
         f32 = lambda n: jax.ShapeDtypeStruct((n,), jnp.float32)  # noqa: E731
-        spec = {"sonar": f32(INPUTS["sonar"]), "sonar_near": f32(INPUTS["sonar_near"]),
-                "whiskers": jax.ShapeDtypeStruct((2,), jnp.bool_)}
+        spec = {
+            "sonar": f32(INPUTS["sonar"]),
+            "sonar_near": f32(INPUTS["sonar_near"]),
+            "whiskers": jax.ShapeDtypeStruct((2,), jnp.bool_),
+        }
         if self.light_cell is not None:
             spec.update(light=f32(INPUTS["light"]), light_intensity=f32(sensors.N_RING))
         return spec
@@ -86,10 +89,13 @@ class GridWorld:
             free_poses=free_poses(self.arena),
         )
         if self.light_cell is not None:
-            intensity = sensors.light_intensity(self.arena.walls, self.light_cell, self.light_threshold, self.light_decay)
+            intensity = sensors.light_intensity(
+                self.arena.walls, self.light_cell, self.light_threshold, self.light_decay
+            )
             out["light_intensity"] = intensity
             out["light_levels"] = sensors.light_levels(
-                intensity, self.near_max, self.middle_max, self.light_threshold, self.light_decay)
+                intensity, self.near_max, self.middle_max, self.light_threshold, self.light_decay
+            )
         return out
 
     @property
@@ -113,8 +119,10 @@ class GridWorld:
     def sense(self, pose: Pose) -> dict:
         """The action-independent readings at a pose (``sensors``)."""
         t = self._tables
-        senses = {"sonar": sensors.sonar(t["sonar_levels"], pose.row, pose.col, pose.heading),
-                  "sonar_near": t["sonar_near"][pose.row, pose.col, pose.heading]}
+        senses = {
+            "sonar": sensors.sonar(t["sonar_levels"], pose.row, pose.col, pose.heading),
+            "sonar_near": t["sonar_near"][pose.row, pose.col, pose.heading],
+        }
         if self.light_cell is not None:
             senses["light"] = sensors.one_hot_levels(t["light_levels"][pose.row, pose.col, pose.heading])
             senses["light_intensity"] = t["light_intensity"][pose.row, pose.col, pose.heading]
@@ -126,8 +134,9 @@ class GridWorld:
 
     def move(self, pose: Pose, action, turn_if_blocked=False):
         """(pose', blocked): a blocked move keeps the cell, and the heading unless turn_if_blocked."""
-        row, col, heading, blocked = arena_lib.move(self.blocked, pose.row, pose.col, pose.heading, action,
-                                                    turn_if_blocked=turn_if_blocked)
+        row, col, heading, blocked = arena_lib.move(
+            self.blocked, pose.row, pose.col, pose.heading, action, turn_if_blocked=turn_if_blocked
+        )
         return Pose(row=row, col=col, heading=heading), blocked
 
     def inputs(self, senses: dict, names) -> jnp.ndarray:
