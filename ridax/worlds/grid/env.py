@@ -9,6 +9,10 @@ is ``collision_reinforcement`` (-1) for a move into a wall, else 0: what the the
 vehicle learns from (7.4.3). An episode lasts ``max_steps_in_episode`` steps, after which the
 environment resets itself, as gymnax's do. The world's senses and its whisker probe are
 offered to :class:`ridax.ReflexWrapper`, so the grid reflexes can stand in front of any policy.
+
+It is the bare world, not the RIDA vehicle of ``ridax.run``: a blocked move keeps the pose
+(the vehicle's reflex turns turn in place even when blocked, 7.3.3), and a collision is a
+blocked applied move (the vehicle also counts a tried move an RI then replaced).
 """
 
 from __future__ import annotations
