@@ -288,10 +288,12 @@ class Result:
       ended before the leg did) and its collisions; None otherwise.
     light_found: bool [S, n_legs] with a legs protocol: the leg ended on the light (it tells
       a leg that found the light at its very last step from one that did not find it).
-    nonfinite_at: int32 [S], the step at which the seed's DA state first held a NaN or inf (0:
-      a given or trained-DA RI state already did), -1 where it stayed finite. From that step
-      the vehicle stops: it no longer moves and its steps count for no component, so it never
-      passes for a good performer; statistics leave it out (:attr:`finite`).
+    nonfinite_at: int32 [S], the first step the seed's vehicle sat out because its DA state held
+      a NaN or inf (0: a given or trained-DA RI state already did), -1 where it stayed finite.
+      The DA's small leaves (its per-step signals) are checked every step, its weight matrices
+      after every bin, so a NaN that has not reached the signals is found by the bin's end.
+      From that step the vehicle stops: it no longer moves and its steps count for no
+      component, so it never passes for a good performer; statistics leave it out (:attr:`finite`).
     final: the VehicleState after the last step (learner state included).
     """
 
@@ -407,9 +409,9 @@ def make_vehicle(config: VehicleConfig):
             probe,
         )
 
-        # A DA whose state holds a NaN or inf stops the vehicle from the step it appears: it no
-        # longer moves, and its steps count for no component (never as a good performer).
-        healthy = (state.nonfinite_at < 0) & all_finite(agent.learner)
+        # A DA whose state holds a NaN or inf stops the vehicle from the step it is found: it
+        # no longer moves, and its steps count for no component (never as a good performer).
+        healthy = (state.nonfinite_at < 0) & all_finite(agent.learner, SMALL_LEAF)
         nonfinite_at = jnp.where((state.nonfinite_at < 0) & ~healthy, t1, state.nonfinite_at)
 
         old_pose = pose
@@ -462,14 +464,28 @@ def make_vehicle(config: VehicleConfig):
     return init, step
 
 
-def all_finite(tree):
-    """bool []: every floating leaf of `tree` is finite (a reduction, no host callback)."""
+#: Learner-state leaves of at most this many numbers (a DA's per-step signals: the RRNN's g,
+#: critic and P, the perceptron's weights) are checked for NaN and inf every step; larger
+#: ones (weight matrices, traces) once per bin, where reading them again costs little.
+SMALL_LEAF = 64
+
+
+def all_finite(tree, max_size: int | None = None):
+    """bool []: every floating leaf of `tree` (of at most `max_size` numbers) is finite."""
     leaves = [
         jnp.isfinite(leaf).all()
         for leaf in jax.tree.leaves(tree)
-        if jnp.issubdtype(jnp.asarray(leaf).dtype, jnp.inexact)
+        if jnp.issubdtype(jnp.asarray(leaf).dtype, jnp.inexact) and (max_size is None or jnp.size(leaf) <= max_size)
     ]
     return jnp.stack(leaves).all() if leaves else jnp.bool_(True)
+
+
+def check_health(state: VehicleState) -> VehicleState:
+    """The full check of a vehicle's DA state: if any number is NaN or inf, the vehicle sits
+    out from the next step on (``nonfinite_at = t + 1``). ``make_vehicle``'s step checks only
+    the small leaves (:data:`SMALL_LEAF`); ``make_run`` calls this after every bin."""
+    bad = (state.nonfinite_at < 0) & ~all_finite(state.learner)
+    return state.replace(nonfinite_at=jnp.where(bad, state.t + 1, state.nonfinite_at).astype(jnp.int32))
 
 
 def _bin_record(records: StepRecord, n_components: int) -> BinRecord:
@@ -544,7 +560,7 @@ def make_run_one(config: VehicleConfig, steps: int, record: str = "full"):
         # the CPU at 1024-4096 seeds; task-1 results stay bit-identical. Larger unrolls are
         # faster still but let XLA fuse across steps and change the floats' last bits.
         state, records = jax.lax.scan(lambda s, _: step(s, params), state, None, length=length, unroll=2)
-        return state, (_bin_record(records, n_components), records if keep_steps else None)
+        return check_health(state), (_bin_record(records, n_components), records if keep_steps else None)
 
     def run_one(seed, params: Params, learner_state=None, policy_states=None) -> Result:
         # The composition: pretraining phases, then the instructors' own training, then this run.
