@@ -169,6 +169,7 @@ def test_a_da_checkpoint_of_another_input_layout_is_refused(tmp_path):
         reports.load_da(tmp_path / "da1.npz", tasks.task2(), np.arange(4))  # 30 inputs, not 15
 
 
+@pytest.mark.filterwarnings("ignore::ridax.engine.DivergenceWarning")  # the printed form, on purpose
 def test_a_da_checkpoint_of_another_learner_is_refused(tmp_path):
     from ridax.learners.rrnn import RRNN
 

@@ -184,6 +184,7 @@ def test_critic_modes_learn_differently():
     assert float(outcomes[0].last_p) in (-1.0, 1.0)  # the printed critic is sign-valued
 
 
+@pytest.mark.filterwarnings("ignore::ridax.engine.DivergenceWarning")  # the printed form, on purpose
 def test_both_critic_modes_run_in_a_vehicle(task1_config, task1_full):
     printed = run_small(task1_config.replace(learner=RRNN(critic="printed")))
     for result in (printed, task1_full):
