@@ -37,7 +37,7 @@ def _parser() -> argparse.ArgumentParser:
         help="run a thesis task over many seeds and compare it with the thesis",
         description="Run a thesis task (and, for task1, its RI-only and DA-only comparison vehicles) "
         "over many seeds as one compiled program; print collisions per 100 steps with "
-        "95%% confidence intervals next to the thesis's figures.",
+        "95% confidence intervals next to the thesis's figures.",
     )
     run.add_argument(
         "task",
@@ -112,9 +112,9 @@ def _parser() -> argparse.ArgumentParser:
         description="Compare the learning speed of two or more variants: the named tasks, run over "
         "--seeds seeds for --steps steps, or every grid point of --sweeps directories. "
         "For total collisions, the area under the collision curve and the steps to the "
-        "first collision-free window: means with 95%% CIs, bootstrap CIs of the mean and "
+        "first collision-free window: means with 95% CIs, bootstrap CIs of the mean and "
         "the IQM, and against the baseline the probability of improvement, Mann-Whitney U, "
-        "Welch's t, Cohen's d and the seeds needed for 80%% power.",
+        "Welch's t, Cohen's d and the seeds needed for 80% power.",
     )
     cmp.add_argument("tasks", nargs="*", metavar="TASK", help="task names (e.g. task1 task1-no-ri task0)")
     cmp.add_argument(

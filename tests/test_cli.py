@@ -120,3 +120,26 @@ def test_a_200_step_task2_da_starts_task3(tmp_path, capsys):
     )
     assert code == 0, err
     assert "(task2 200 steps)" in out and "task2 200 steps, then task3 20 steps" in out
+
+
+def test_import_ridax_exposes_the_public_modules():
+    import subprocess
+    import sys
+
+    code = (
+        "import ridax\n"
+        "for name in ('checkpoint', 'compare', 'core', 'devices', 'engine', 'learners', 'playback', 'plots', "
+        "'protocols', 'reflexes', 'stats', 'sweep', 'tasks', 'wrappers', 'arena', 'sensors'):\n"
+        "    assert hasattr(ridax, name), name\n"
+        "import jax._src.xla_bridge as xb\n"
+        "assert not xb._backends, 'import ridax started a backend'\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_help_shows_percent_signs_once(capsys):
+    for command in ("run", "compare"):
+        with pytest.raises(SystemExit):
+            main([command, "--help"])
+        out = capsys.readouterr().out
+        assert "95%" in out and "%%" not in out
