@@ -139,6 +139,9 @@ def _parser() -> argparse.ArgumentParser:
         "--out", default=None, help="directory for report.md, results.csv, results.json and learning_curves.png"
     )
     _add_sweep_parser(sub)
+    from ridax.worlds.walker import command as walker_command
+
+    walker_command.add_parser(sub)
     return parser
 
 
@@ -666,6 +669,12 @@ def cmd_sweep(args) -> int:
     return 0
 
 
+def cmd_walker(args) -> int:
+    from ridax.worlds.walker import command as walker_command
+
+    return walker_command.run(args)
+
+
 def _warning_line(message, category, filename, lineno, file=None, line=None):
     print(f"ridax: warning: {message}", file=sys.stderr)
 
@@ -676,7 +685,7 @@ def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     warnings.showwarning = _warning_line  # a known-divergent setting is one line on stderr
     try:
-        return {"run": cmd_run, "compare": cmd_compare, "sweep": cmd_sweep}[args.command](args)
+        return {"run": cmd_run, "compare": cmd_compare, "sweep": cmd_sweep, "walker": cmd_walker}[args.command](args)
     except ValueError as error:  # configuration and input errors, raised before compiling
         print(f"ridax: error: {error}", file=sys.stderr)
         return 2

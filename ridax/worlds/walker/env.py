@@ -1,0 +1,272 @@
+"""SOLENODON IV as a Brax environment on the MJX pipeline (thesis 5.3.2).
+
+    env = WalkerEnv()                        # the thesis's course (Course())
+    state = jax.jit(env.reset)(jax.random.key(0))
+    state = jax.jit(env.step)(state, jnp.array([1.0, 1.0]))   # both drive trains forward
+
+The action is the two drive commands, float32 [2] (left, right), each a signed speed in
+[-1, 1]: forward, stop (0) or reverse. The gait generator (:mod:`.gait`) turns them into
+the twelve leg servo targets; the physics steps ``n_frames`` times per control step.
+
+``state.obs`` is float32 [9]: the whiskers (left, right; 1 touching), the light sensors
+(left, right), three rangefinder closenesses (left 30 degrees, ahead, right 30 degrees; 0
+nothing within ``max_range``, 1 touching), and the walker's position along the course
+(arc length / length, lateral offset in lane half-widths). ``state.info`` holds what the
+reflexes, drivers and trials read (:class:`WalkerInfo` fields; see :meth:`senses`), and
+``state.reward`` is the progress along the course centre line in metres this step.
+``state.done`` is 1 once the walker has reached the course's end or tipped over.
+
+Whiskers, collisions and pylon displacement come from MJX's contacts and positions. The
+rangefinders and light sensors are computed from the simulated poses in plain jnp (a ray
+against each pylon's circle and the wall; light falling on two photo-resistor banks behind
+blinders), which costs far less than MJX's ray casting.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from brax.envs.base import PipelineEnv, State
+from brax.io import mjcf
+from flax import struct
+
+from ridax.worlds.spaces import Box
+from ridax.worlds.walker import gait
+from ridax.worlds.walker.course import Course, half_width, locate
+from ridax.worlds.walker.scene import Scene, load
+
+RANGE_ANGLES = (math.radians(30.0), 0.0, math.radians(-30.0))
+N_OBS = 9
+
+
+@struct.dataclass
+class LightParams:
+    """Light sources and the photo-resistor banks (traced)."""
+
+    xy: jnp.ndarray  # float32 [n_lights, 2]
+    intensity: jnp.ndarray  # float32 [n_lights]; 0 switches a light off
+    falloff: jnp.ndarray  # float32 [], distance (m) at which a reading halves
+    field: jnp.ndarray  # float32 [], half-angle (rad) each bank sees, from straight ahead
+    blinder: jnp.ndarray  # float32 [], half-angle (rad) ahead that the blinders hide from both
+
+
+def no_lights(n: int = 1) -> LightParams:
+    return LightParams(
+        xy=jnp.zeros((n, 2), jnp.float32),
+        intensity=jnp.zeros((n,), jnp.float32),
+        falloff=jnp.float32(0.5),
+        field=jnp.float32(math.radians(90.0)),
+        blinder=jnp.float32(math.radians(8.0)),
+    )
+
+
+@struct.dataclass
+class WalkerInfo:
+    """Per-walker bookkeeping carried in ``state.info["walker"]``."""
+
+    phase: jnp.ndarray  # float32 [], gait phase (rad)
+    whiskers: jnp.ndarray  # bool [2], touching an obstacle now
+    touching: jnp.ndarray  # bool [n_obstacles], a non-whisker part touches obstacle k now (pylons, then wall)
+    light: jnp.ndarray  # float32 [2], light bank readings
+    ranges: jnp.ndarray  # float32 [3], rangefinder distances (m), max_range when clear
+    s: jnp.ndarray  # float32 [], arc length along the course (m)
+    lateral: jnp.ndarray  # float32 [], offset left of the centre line (m)
+    heading_error: jnp.ndarray  # float32 [], yaw minus the course's direction, in (-pi, pi]
+    xy: jnp.ndarray  # float32 [2]
+    yaw: jnp.ndarray  # float32 []
+    upright: jnp.ndarray  # float32 [], z of the torso's up axis
+    displacement: jnp.ndarray  # float32 [n_pylons], each pylon's distance from where it stood (m)
+    lights: LightParams
+
+
+class WalkerEnv(PipelineEnv):
+    """The walker on a :class:`Course` (Brax ``Env``: ``reset(rng)``, ``step(state, action)``).
+
+    Args:
+      course: the course (default: the thesis's).
+      body: path of the body's MJCF (default: the packaged SOLENODON IV).
+      n_frames: physics steps (0.01 s each) per control step.
+      max_range: rangefinder reach (m).
+      start_noise: uniform +- jitter of the start (m, and rad for the yaw) drawn in ``reset``.
+      gait_params: :class:`gait.GaitParams` (default :func:`gait.default_params`).
+    """
+
+    def __init__(
+        self,
+        course: Course | None = None,
+        body: str | None = None,
+        n_frames: int = 2,
+        max_range: float = 0.5,
+        start_noise: float = 0.02,
+        gait_params: gait.GaitParams | None = None,
+    ):
+        if isinstance(n_frames, bool) or not isinstance(n_frames, int) or n_frames < 1:
+            raise ValueError(f"n_frames: {n_frames!r}; expected a positive int")
+        if not (max_range > 0 and math.isfinite(max_range)):
+            raise ValueError(f"max_range: {max_range!r}; expected a positive number of metres")
+        if not (start_noise >= 0 and math.isfinite(start_noise)):
+            raise ValueError(f"start_noise: {start_noise!r}; expected a non-negative number")
+        self.course = course or Course()
+        self.scene: Scene = load(self.course, body)
+        with warnings.catch_warnings():  # brax's note that its own pipelines are unmaintained; we use MJX's
+            warnings.filterwarnings("ignore", message="Brax System")
+            system = mjcf.load_model(self.scene.model)
+        super().__init__(system, backend="mjx", n_frames=n_frames)
+        self.max_range, self.start_noise = float(max_range), float(start_noise)
+        self.gait_params = gait_params or gait.default_params()
+        self._contacts = _contact_roles(self.scene)
+        self._init_q = jnp.asarray(self.scene.model.qpos0, jnp.float32)
+        self._lights = no_lights()
+
+    # -- the gymnax-style spaces the core's checks use ------------------------------------
+    def action_space(self, params=None) -> Box:
+        return Box(-1.0, 1.0, (2,), jnp.float32)
+
+    @property
+    def action_size(self) -> int:
+        return 2
+
+    @property
+    def control_dt(self) -> float:
+        """Seconds per control step."""
+        return float(self.scene.model.opt.timestep) * self._n_frames
+
+    def with_lights(self, state: State, lights: LightParams) -> State:
+        """``state`` with these lights (their readings update from the next step)."""
+        info = state.info["walker"].replace(lights=lights)
+        return state.replace(info={**state.info, "walker": info})
+
+    def reset(self, rng, pose=None) -> State:
+        """A walker at the course's start (or at ``pose`` (x, y, yaw)), jittered by
+        ``start_noise``. The gait phase starts at a random point of its cycle."""
+        k_pose, k_phase = jax.random.split(rng)
+        x0, y0, yaw0 = self.course.start if pose is None else pose
+        jitter = self.start_noise * jax.random.uniform(k_pose, (3,), minval=-1.0, maxval=1.0)
+        x, y, yaw = x0 + jitter[0], y0 + jitter[1], yaw0 + jitter[2]
+        q = self._init_q.at[0:2].set(jnp.stack([x, y]))
+        q = q.at[3:7].set(jnp.stack([jnp.cos(yaw / 2), 0.0, 0.0, jnp.sin(yaw / 2)]))
+        pipeline_state = self.pipeline_init(q, jnp.zeros(self.sys.nv))
+        phase = jax.random.uniform(k_phase, (), maxval=2 * jnp.pi)
+        info = self._read(pipeline_state, phase, self._lights)
+        obs = self._obs(info)
+        zero = jnp.float32(0.0)
+        return State(pipeline_state, obs, zero, zero, {}, {"walker": info})
+
+    def step(self, state: State, action) -> State:
+        info: WalkerInfo = state.info["walker"]
+        ctrl = gait.targets(self.gait_params, info.phase, jnp.asarray(action, jnp.float32))
+        pipeline_state = self.pipeline_step(state.pipeline_state, ctrl)
+        phase = gait.advance(self.gait_params, info.phase, self.control_dt)
+        new = self._read(pipeline_state, phase, info.lights)
+        done = (new.s >= self.course.length) | (new.upright < 0.5)
+        obs = self._obs(new)
+        return state.replace(
+            pipeline_state=pipeline_state,
+            obs=obs,
+            reward=(new.s - info.s).astype(jnp.float32),
+            done=jnp.maximum(state.done, done.astype(jnp.float32)),
+            info={**state.info, "walker": new},
+        )
+
+    # -- senses ----------------------------------------------------------------------------
+    def senses(self, state: State) -> dict:
+        """The reflexes' and drivers' view of a state: whiskers bool [2], light float32 [2],
+        ranges float32 [3] (m), the course position (s, lateral, heading_error), and bumped
+        bool [] (a non-whisker part touches an obstacle: what a driver watching sees)."""
+        info: WalkerInfo = state.info["walker"]
+        return {
+            "whiskers": info.whiskers,
+            "light": info.light,
+            "ranges": info.ranges,
+            "s": info.s,
+            "lateral": info.lateral,
+            "heading_error": info.heading_error,
+            "bumped": info.touching.any(),
+        }
+
+    def _read(self, data, phase, lights: LightParams) -> WalkerInfo:
+        roles, contact = self._contacts, data.contact
+        n = len(self.scene.obstacle_geoms)
+        g1, g2 = contact.geom1, contact.geom2
+        first_is_obstacle = roles["obstacle"][g1] < n
+        part = roles["role"][jnp.where(first_is_obstacle, g2, g1)]
+        obstacle = roles["obstacle"][jnp.where(first_is_obstacle, g1, g2)]
+        touch = (contact.dist < 0.0) & (obstacle < n) & (g1 >= 0)
+        whiskers = jnp.stack([jnp.any(touch & (part == 1)), jnp.any(touch & (part == 2))])
+        hits = jnp.zeros((n,), bool).at[jnp.where(touch & (part == 3), obstacle, n)].set(True, mode="drop")
+        xy = data.qpos[0:2]
+        quat = data.qpos[3:7]
+        yaw = jnp.arctan2(2 * (quat[0] * quat[3] + quat[1] * quat[2]), 1 - 2 * (quat[2] ** 2 + quat[3] ** 2))
+        upright = 1 - 2 * (quat[1] ** 2 + quat[2] ** 2)
+        pylons = jnp.asarray(self.scene.pylon_xy, jnp.float32) + data.qpos[self.scene.pylon_qpos]
+        s, lateral, tangent = locate(self.course, xy)
+        return WalkerInfo(
+            phase=jnp.asarray(phase, jnp.float32),
+            whiskers=whiskers,
+            touching=hits,
+            light=_light(lights, xy, yaw),
+            ranges=self._ranges(xy, yaw, pylons),
+            s=s.astype(jnp.float32),
+            lateral=lateral.astype(jnp.float32),
+            heading_error=_wrap(yaw - tangent).astype(jnp.float32),
+            xy=xy.astype(jnp.float32),
+            yaw=yaw.astype(jnp.float32),
+            upright=upright.astype(jnp.float32),
+            displacement=jnp.linalg.norm(data.qpos[self.scene.pylon_qpos], axis=-1).astype(jnp.float32),
+            lights=lights,
+        )
+
+    def _ranges(self, xy, yaw, pylons):
+        """Distance along three rays from the torso's front to the nearest pylon or wall."""
+        angles = yaw + jnp.asarray(RANGE_ANGLES, jnp.float32)
+        d = jnp.stack([jnp.cos(angles), jnp.sin(angles)], -1)  # [3, 2]
+        origin = xy + 0.09 * jnp.stack([jnp.cos(yaw), jnp.sin(yaw)])
+        rel = pylons - origin  # [n, 2]
+        along = d @ rel.T  # [3, n]
+        miss = jnp.sum(rel**2, -1)[None] - along**2
+        r2 = self.course.pylon_radius**2
+        t = along - jnp.sqrt(jnp.maximum(r2 - miss, 0.0))
+        t = jnp.where((miss <= r2) & (t > 0), t, jnp.inf).min(axis=1)
+        t_wall = jnp.where(d[:, 0] > 1e-6, (self.course.wall_x - origin[0]) / jnp.maximum(d[:, 0], 1e-6), jnp.inf)
+        return jnp.minimum(jnp.minimum(t, t_wall), self.max_range).astype(jnp.float32)
+
+    def _obs(self, info: WalkerInfo):
+        closeness = 1.0 - info.ranges / self.max_range
+        where = jnp.stack([info.s / self.course.length, info.lateral / half_width(self.course, info.s)])
+        return jnp.concatenate([info.whiskers.astype(jnp.float32), info.light, closeness, where]).astype(jnp.float32)
+
+
+def _wrap(angle):
+    return jnp.arctan2(jnp.sin(angle), jnp.cos(angle))
+
+
+def _light(lights: LightParams, xy, yaw):
+    """Readings of the left and right photo-resistor banks: each light's intensity, halved at
+    ``falloff`` metres, seen by the left bank when it lies between ``blinder`` and ``field``
+    to the left of straight ahead, by the right bank likewise to the right."""
+    rel = lights.xy - xy
+    bearing = _wrap(jnp.arctan2(rel[:, 1], rel[:, 0]) - yaw)
+    strength = lights.intensity / (1.0 + jnp.sum(rel**2, -1) / lights.falloff**2)
+    left = (bearing > lights.blinder) & (bearing < lights.field)
+    right = (bearing < -lights.blinder) & (bearing > -lights.field)
+    return jnp.stack([jnp.sum(jnp.where(left, strength, 0.0)), jnp.sum(jnp.where(right, strength, 0.0))]).astype(
+        jnp.float32
+    )
+
+
+def _contact_roles(scene: Scene) -> dict:
+    """Lookup tables by geom id (the last entry for id -1, an unused contact slot): each
+    geom's role (0 other, 1 left whisker, 2 right whisker, 3 a body part) and obstacle
+    index (n_obstacles for none). MJX picks the closest candidate pairs each step, so the
+    geoms of a contact slot change; roles are looked up per step."""
+    n_geom = scene.model.ngeom
+    role = np.zeros(n_geom + 1, np.int32)
+    role[scene.whisker_geoms[0]], role[scene.whisker_geoms[1]] = 1, 2
+    role[scene.body_geoms] = 3
+    obstacle = np.full(n_geom + 1, len(scene.obstacle_geoms), np.int32)
+    obstacle[scene.obstacle_geoms] = np.arange(len(scene.obstacle_geoms))
+    return {"role": jnp.asarray(role), "obstacle": jnp.asarray(obstacle)}

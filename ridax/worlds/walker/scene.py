@@ -1,0 +1,119 @@
+"""The walker's MJCF scene: SOLENODON IV's body (``envs/walker/solenodon.xml``) on a course.
+
+:func:`scene_xml` adds the course's pylons, its wall and the contact pairs to the body's
+MJCF. Only what must touch can touch: every geom has contype = conaffinity = 0 and the
+scene lists explicit pairs,
+
+- feet and torso with the floor (the walking itself);
+- the torso with each pylon and the wall (collisions: frictionless, ``condim`` 1);
+- each whisker with each pylon and the wall, with a gap so large the pair reports contacts
+  but never pushes (microswitch whiskers).
+
+Pylons are planar: two damped slide joints (x, y) and no floor contact, so a push displaces
+them and they come to rest; they cannot tip over (tippable pylons made MJX ~8x slower).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib.resources
+import xml.etree.ElementTree as ET
+
+import mujoco
+import numpy as np
+
+from ridax.worlds.walker.course import Course
+
+#: The body's geoms, by role, as the MJCF names them.
+FEET = ("foot_lf", "foot_lm", "foot_lr", "foot_rf", "foot_rm", "foot_rr")
+WHISKERS = ("whisker_left", "whisker_right")
+BODY = ("torso",)
+_NO_FORCE_GAP = "10"  # metres: far beyond any penetration, so whisker pairs never act
+
+
+def body_path() -> str:
+    """Path of the packaged SOLENODON IV body MJCF."""
+    return str(importlib.resources.files("ridax.envs") / "walker" / "solenodon.xml")
+
+
+@dataclasses.dataclass(frozen=True)
+class Scene:
+    """A loaded scene: the MuJoCo model and the ids the walker's senses need."""
+
+    xml: str
+    model: mujoco.MjModel
+    pylon_qpos: np.ndarray  # int [n_pylons, 2]: qpos addresses of each pylon's (x, y)
+    pylon_xy: np.ndarray  # float [n_pylons, 2]: their initial positions
+    obstacle_geoms: np.ndarray  # int [n_pylons + 1]: pylon geoms, then the wall
+    whisker_geoms: np.ndarray  # int [2]: left, right
+    body_geoms: np.ndarray  # int [n]: non-whisker parts that count collisions
+
+
+def scene_xml(course: Course, body: str | None = None) -> str:
+    """The MJCF text of the walker on ``course``. ``body``: the body's MJCF path (default
+    :func:`body_path`). ValueError if it does not parse or lacks the parts named above."""
+    path = body or body_path()
+    try:
+        root = ET.parse(path).getroot()
+    except (OSError, ET.ParseError) as error:
+        raise ValueError(f"walker MJCF {path}: does not load: {error}") from None
+    names = {g.get("name") for g in root.iter("geom")}
+    missing = [n for n in (*FEET, *WHISKERS, *BODY, "floor") if n not in names]
+    if missing:
+        raise ValueError(f"walker MJCF {path}: lacks the geoms {missing}")
+    world = root.find("worldbody")
+    contact = root.find("contact")
+    if contact is None:
+        contact = ET.SubElement(root, "contact")
+    for i, (x, y) in enumerate(course.pylon_xy()):
+        pylon = ET.SubElement(world, "body", name=f"pylon{i}", pos=f"{x:.5f} {y:.5f} 0")
+        for axis, name in (("1 0 0", "x"), ("0 1 0", "y")):
+            ET.SubElement(pylon, "joint", name=f"pylon{i}_{name}", type="slide", axis=axis, damping="3")
+        ET.SubElement(
+            pylon,
+            "geom",
+            name=f"pylon{i}",
+            type="capsule",
+            fromto=f"0 0 {course.pylon_radius:.4f} 0 0 {course.pylon_height:.4f}",
+            size=f"{course.pylon_radius:.4f}",
+            mass="0.05",
+            rgba="0.9 0.4 0.1 1",
+        )
+    ET.SubElement(
+        world,
+        "geom",
+        name="wall",
+        type="plane",
+        pos=f"{course.wall_x:.5f} {course.turn_radius:.5f} 0.1",
+        zaxis="-1 0 0",
+        size=f"0.1 {course.turn_radius + 0.6:.3f} 0.05",
+        rgba="0.6 0.6 0.65 1",
+    )
+    obstacles = [f"pylon{i}" for i in range(len(course.pylon_xy()))] + ["wall"]
+    for name in obstacles:
+        for part in BODY:
+            ET.SubElement(contact, "pair", geom1=part, geom2=name, condim="1")
+        for whisker in WHISKERS:
+            ET.SubElement(contact, "pair", geom1=whisker, geom2=name, condim="1", gap=_NO_FORCE_GAP)
+    return ET.tostring(root, encoding="unicode")
+
+
+def load(course: Course, body: str | None = None) -> Scene:
+    """Build and load the scene. ValueError, naming MuJoCo's complaint, if it does not load."""
+    xml = scene_xml(course, body)
+    try:
+        model = mujoco.MjModel.from_xml_string(xml)
+    except ValueError as error:
+        raise ValueError(f"walker MJCF {body or body_path()}: does not load: {error}") from None
+    n = len(course.pylon_xy())
+    joint = lambda name: model.jnt_qposadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)]  # noqa: E731
+    geom = lambda name: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name)  # noqa: E731
+    return Scene(
+        xml=xml,
+        model=model,
+        pylon_qpos=np.array([[joint(f"pylon{i}_x"), joint(f"pylon{i}_y")] for i in range(n)], dtype=np.int32),
+        pylon_xy=course.pylon_xy(),
+        obstacle_geoms=np.array([geom(f"pylon{i}") for i in range(n)] + [geom("wall")], dtype=np.int32),
+        whisker_geoms=np.array([geom(w) for w in WHISKERS], dtype=np.int32),
+        body_geoms=np.array([geom(b) for b in BODY], dtype=np.int32),
+    )

@@ -1,0 +1,203 @@
+"""Trials on the course (thesis 5.3.5): a driver, the RIs and the walker, stepped in one scan.
+
+    trial = make_trial(env)                        # un-jitted, pure: trial(seed, params)
+    result = jax.jit(jax.vmap(trial))(seeds, params)
+
+Each control step the driver (:mod:`.drivers`) proposes the two drive commands, the RIs
+(light-seeking rank 1, whiskers rank 2; :mod:`.reflexes`) cascade over them, the core's
+precedence masking (:func:`ridax.core.decide`) picks the command the gait receives, and the
+walker steps. Every number of the driver, the RIs, the lights and the start pose is traced
+(:class:`TrialParams`), so all five strategies and all drivers share one compiled program.
+
+What is counted, all from MJX's contacts:
+
+- ``sensor_contacts``: whisker touches, a new one each time a whisker that has been clear
+  for ``separation`` seconds touches a pylon or the wall;
+- ``collisions``: "any non-sensor contact with a vertical surface", counted as the thesis's
+  observer did, each new contact of the body with a pylon or the wall after ``separation``
+  seconds clear of it (touching the same pylon again later counts again; the chatter of a
+  body pressed against a pylon does not);
+- ``time_s``: seconds until the walker's centre passes the course's end; ``max_time`` when it
+  does not (``finished`` False), or once it tips over (``fell``). Counting stops at the end.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+from flax import struct
+
+from ridax import core, rng
+from ridax.worlds.walker import drivers
+from ridax.worlds.walker.env import LightParams, WalkerEnv
+from ridax.worlds.walker.reflexes import LightSeekingReflex, LightSeekParams, WhiskerParams, WhiskerReflex
+
+STREAM_DRIVER = 0x57440000
+
+
+@struct.dataclass
+class TrialParams:
+    driver: drivers.DriverParams
+    whiskers: WhiskerParams
+    light: LightSeekParams
+    lights: LightParams
+    pose: jnp.ndarray  # float32 [3]: start x, y (m), yaw (rad)
+
+
+@struct.dataclass
+class TrialResult:
+    sensor_contacts: jnp.ndarray  # int32 []
+    collisions: jnp.ndarray  # int32 []
+    time_s: jnp.ndarray  # float32 []
+    finished: jnp.ndarray  # bool []
+    fell: jnp.ndarray  # bool []
+    overrides: jnp.ndarray  # int32 [], control steps the whisker RI held control
+    light_overrides: jnp.ndarray  # int32 [], control steps the light RI held control
+    progress: jnp.ndarray  # float32 [], arc length reached by the end (m)
+    displacement: jnp.ndarray  # float32 [n_pylons], each pylon's final displacement (m)
+    path: jnp.ndarray  # float32 [T // record_every, 2], the walker's xy (held after the end)
+    events: jnp.ndarray  # int32 [T // record_every], bit 0 a whisker touch began, bit 1 a collision
+    light_distance: jnp.ndarray  # float32 [T // record_every], to the nearest lit light (inf: none)
+
+
+@dataclasses.dataclass(frozen=True)
+class TrialSpec:
+    """Static shape of a trial: its length and how often the path is recorded."""
+
+    max_time: float = 90.0
+    record_every: int = 5
+    separation: float = 0.25
+
+    def __post_init__(self):
+        if not (isinstance(self.max_time, (int, float)) and 0 < self.max_time < 1e5):
+            raise ValueError(f"max_time: {self.max_time!r}; expected a positive number of seconds")
+        if isinstance(self.record_every, bool) or not isinstance(self.record_every, int) or self.record_every < 1:
+            raise ValueError(f"record_every: {self.record_every!r}; expected a positive int")
+        if not (isinstance(self.separation, (int, float)) and 0 <= self.separation < 1e3):
+            raise ValueError(f"separation: {self.separation!r}; expected a non-negative number of seconds")
+
+
+def reflexes(env: WalkerEnv) -> tuple:
+    """The walker's RIs at their ranks: (light-seeking, whiskers)."""
+    return (LightSeekingReflex(), WhiskerReflex(dt=env.control_dt))
+
+
+def default_params(env: WalkerEnv, driver: drivers.DriverParams, strategy: int = 4, lights=None) -> TrialParams:
+    """A trial's params: ``driver`` under whisker strategy ``strategy``, lights off unless given."""
+    light_ri, _ = reflexes(env)
+    return TrialParams(
+        driver=driver,
+        whiskers=WhiskerReflex.strategy(strategy, dt=env.control_dt).params(),
+        light=light_ri.params(),
+        lights=lights if lights is not None else env._lights,
+        pose=jnp.asarray(env.course.start, jnp.float32),
+    )
+
+
+def n_steps(env: WalkerEnv, spec: TrialSpec) -> int:
+    steps = int(round(spec.max_time / env.control_dt))
+    return steps - steps % spec.record_every
+
+
+def make_trial(env: WalkerEnv, spec: TrialSpec = TrialSpec()):
+    """An un-jitted ``trial(seed, params) -> TrialResult``; ``seed`` uint32 [] fixes the start
+    jitter, the gait's phase and the driver's noise, so equal seeds give equal trials."""
+    ris = reflexes(env)
+    dt = env.control_dt
+    steps = n_steps(env, spec)
+    n_obstacles = len(env.scene.obstacle_geoms)
+
+    def trial(seed, params: TrialParams) -> TrialResult:
+        state = env.reset(jax.random.key(seed), pose=params.pose)
+        state = env.with_lights(state, params.lights)
+        ri_states = tuple(r.init() for r in ris)
+        zero = jnp.int32(0)
+        carry = dict(
+            env=state,
+            driver=drivers.init(),
+            ris=ri_states,
+            whiskers=jnp.full(2, jnp.inf, jnp.float32),
+            touching=jnp.full(n_obstacles, jnp.inf, jnp.float32),
+            contacts=zero,
+            collisions=zero,
+            overrides=zero,
+            light_overrides=zero,
+            end=jnp.int32(steps),
+            over=jnp.bool_(False),
+            finished=jnp.bool_(False),
+            fell=jnp.bool_(False),
+            events=zero,
+            xy=state.info["walker"].xy,
+            progress=state.info["walker"].s,
+        )
+
+        def step(carry, t):
+            senses = env.senses(carry["env"])
+            u = rng.uniform("hash", seed, t, STREAM_DRIVER, (drivers.N_NOISE,))
+            command, driver = drivers.drive(params.driver, carry["driver"], senses, u, dt)
+            decision, ri_states = core.decide(
+                ris,
+                (params.light, params.whiskers),
+                carry["ris"],
+                senses,
+                command,
+                tuple(jnp.zeros((0,), jnp.float32) for _ in ris),
+            )
+            state = env.step(carry["env"], decision.action)
+            walker = state.info["walker"]
+            live = ~carry["over"]
+            # A contact is new when that whisker or obstacle has been clear for `separation` s.
+            new_touch = walker.whiskers & (carry["whiskers"] > spec.separation) & live
+            new_hits = walker.touching & (carry["touching"] > spec.separation) & live
+            arrived, fell = walker.s >= env.course.length, walker.upright < 0.5
+            ended = arrived | fell
+            events = carry["events"] | new_touch.any().astype(jnp.int32) | (new_hits.any().astype(jnp.int32) << 1)
+            carry = dict(
+                env=state,
+                driver=driver,
+                ris=ri_states,
+                whiskers=jnp.where(walker.whiskers, 0.0, carry["whiskers"] + dt),
+                touching=jnp.where(walker.touching, 0.0, carry["touching"] + dt),
+                contacts=carry["contacts"] + new_touch.sum(dtype=jnp.int32),
+                collisions=carry["collisions"] + new_hits.sum(dtype=jnp.int32),
+                overrides=carry["overrides"] + (live & (decision.winner == 2)).astype(jnp.int32),
+                light_overrides=carry["light_overrides"] + (live & (decision.winner == 1)).astype(jnp.int32),
+                end=jnp.where(live & ended, t + 1, carry["end"]),
+                over=carry["over"] | ended,
+                finished=carry["finished"] | (live & arrived & ~fell),
+                fell=carry["fell"] | (live & fell),
+                events=events,
+                xy=jnp.where(live, walker.xy, carry["xy"]),
+                progress=jnp.where(live, walker.s, carry["progress"]),
+            )
+            record = (t + 1) % spec.record_every == 0
+            out = (carry["xy"], events, _nearest_light(params.lights, walker.xy))
+            carry["events"] = jnp.where(record, 0, events)
+            return carry, out
+
+        carry, (xy, events, light_distance) = jax.lax.scan(step, carry, jnp.arange(steps, dtype=jnp.int32))
+        walker = carry["env"].info["walker"]
+        keep = slice(spec.record_every - 1, None, spec.record_every)
+        return TrialResult(
+            sensor_contacts=carry["contacts"],
+            collisions=carry["collisions"],
+            time_s=jnp.where(carry["finished"], carry["end"] * dt, spec.max_time).astype(jnp.float32),
+            finished=carry["finished"],
+            fell=carry["fell"],
+            overrides=carry["overrides"],
+            light_overrides=carry["light_overrides"],
+            progress=carry["progress"],
+            displacement=walker.displacement,
+            path=xy[keep],
+            events=events[keep],
+            light_distance=light_distance[keep],
+        )
+
+    return trial
+
+
+def _nearest_light(lights: LightParams, xy):
+    d = jnp.linalg.norm(lights.xy - xy, axis=-1)
+    return jnp.min(jnp.where(lights.intensity > 0, d, jnp.inf)).astype(jnp.float32)
