@@ -20,6 +20,7 @@ import numpy as np
 import scipy.stats
 
 from ridax import devices as devices_lib
+from ridax import engine
 from ridax.stats import format_ci, mean_summary
 from ridax.worlds.walker import drivers as drivers_lib
 from ridax.worlds.walker.env import WalkerEnv
@@ -82,7 +83,7 @@ def run_trials(
                 seed_values.append(first_seed + d * n_seeds + j)
     total = len(params)
     chunk = int(math.ceil(min(chunk, total) / len(devs)) * len(devs))
-    trial = jax.jit(jax.vmap(make_trial(env, spec)))
+    trial = engine.jit(jax.vmap(make_trial(env, spec)))
     outputs = []
     bar = _progress(total, progress)
     for start in range(0, total, chunk):

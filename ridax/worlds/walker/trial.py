@@ -58,6 +58,7 @@ class TrialResult:
     progress: jnp.ndarray  # float32 [], arc length reached by the end (m)
     displacement: jnp.ndarray  # float32 [n_pylons], each pylon's final displacement (m)
     path: jnp.ndarray  # float32 [T // record_every, 2], the walker's xy (held after the end)
+    yaw: jnp.ndarray  # float32 [T // record_every], its heading (rad, wrapped to (-pi, pi])
     events: jnp.ndarray  # int32 [T // record_every], bit 0 a whisker touch began, bit 1 a collision
     light_distance: jnp.ndarray  # float32 [T // record_every], to the nearest lit light (inf: none)
 
@@ -130,6 +131,7 @@ def make_trial(env: WalkerEnv, spec: TrialSpec = TrialSpec()):
             fell=jnp.bool_(False),
             events=zero,
             xy=state.info["walker"].xy,
+            yaw=state.info["walker"].yaw,
             progress=state.info["walker"].s,
         )
 
@@ -170,14 +172,15 @@ def make_trial(env: WalkerEnv, spec: TrialSpec = TrialSpec()):
                 fell=carry["fell"] | (live & fell),
                 events=events,
                 xy=jnp.where(live, walker.xy, carry["xy"]),
+                yaw=jnp.where(live, walker.yaw, carry["yaw"]),
                 progress=jnp.where(live, walker.s, carry["progress"]),
             )
             record = (t + 1) % spec.record_every == 0
-            out = (carry["xy"], events, _nearest_light(params.lights, walker.xy))
+            out = (carry["xy"], carry["yaw"], events, _nearest_light(params.lights, walker.xy))
             carry["events"] = jnp.where(record, 0, events)
             return carry, out
 
-        carry, (xy, events, light_distance) = jax.lax.scan(step, carry, jnp.arange(steps, dtype=jnp.int32))
+        carry, (xy, yaw, events, light_distance) = jax.lax.scan(step, carry, jnp.arange(steps, dtype=jnp.int32))
         walker = carry["env"].info["walker"]
         keep = slice(spec.record_every - 1, None, spec.record_every)
         return TrialResult(
@@ -191,6 +194,7 @@ def make_trial(env: WalkerEnv, spec: TrialSpec = TrialSpec()):
             progress=carry["progress"],
             displacement=walker.displacement,
             path=xy[keep],
+            yaw=yaw[keep],
             events=events[keep],
             light_distance=light_distance[keep],
         )
