@@ -3,11 +3,16 @@
     trial = make_trial(env)                        # un-jitted, pure: trial(seed, params)
     result = jax.jit(jax.vmap(trial))(seeds, params)
 
-Each control step the driver (:mod:`.drivers`) proposes the two drive commands, the RIs
+Each control step the driver proposes the two drive commands, the RIs
 (light-seeking rank 1, whiskers rank 2; :mod:`.reflexes`) cascade over them, the core's
 precedence masking (:func:`ridax.core.decide`) picks the command the gait receives, and the
-walker steps. Every number of the driver, the RIs, the lights and the start pose is traced
-(:class:`TrialParams`), so all five strategies and all drivers share one compiled program.
+walker steps. The driver is a simulated person (``TrialSpec.driver="profile"``,
+:mod:`.drivers`), or a RIDA driver (``"rida"``): an RRNN DA (:class:`DriveLearner`) over the
+whiskers, the rangefinders and its place in the lane, run through :func:`ridax.core.rida_step`,
+whose reinforcement is the winning RI's (-1 while a whisker touches) or, when it drove
+itself, ``progress_reward`` times its speed along the course. Every number of the driver,
+the DA, the RIs, the lights and the start pose is traced (:class:`TrialParams`), so all five
+strategies and all drivers share one compiled program.
 
 What is counted, all from MJX's contacts:
 
@@ -30,11 +35,55 @@ import jax.numpy as jnp
 from flax import struct
 
 from ridax import core, rng
+from ridax.learners import RRNN, RRNNParams
 from ridax.worlds.walker import drivers
 from ridax.worlds.walker.env import LightParams, WalkerEnv
 from ridax.worlds.walker.reflexes import LightSeekingReflex, LightSeekParams, WhiskerParams, WhiskerReflex
 
 STREAM_DRIVER = 0x57440000
+STREAM_DA = 0x57440001
+STREAM_DA_INIT = 0x57440002
+DRIVERS = ("profile", "rida")
+#: The RIDA driver's five actions (the RRNN's action units) as drive commands (left, right):
+#: hard left, left, ahead, right, hard right.
+DA_COMMANDS = ((-0.3, 1.0), (0.5, 1.0), (1.0, 1.0), (1.0, 0.5), (1.0, -0.3))
+#: Its inputs: whiskers (2), rangefinder closenesses (3), lateral offset in half-widths and
+#: heading error in units of pi (each clipped to [-1, 1]).
+N_DA_INPUTS = 7
+
+
+@dataclasses.dataclass(frozen=True)
+class DriveLearner:
+    """A discrete DA (the RRNN) whose action index picks one of :data:`DA_COMMANDS`: the
+    :class:`ridax.core.Learner` the walker's RIDA driver runs through :func:`ridax.core.rida_step`."""
+
+    learner: RRNN = RRNN()
+    name = "drive"
+
+    @property
+    def n_noise(self) -> int:
+        return self.learner.n_noise
+
+    def n_init(self, n_inputs: int) -> int:
+        return self.learner.n_init(n_inputs)
+
+    def params(self) -> RRNNParams:
+        return self.learner.params()
+
+    def init(self, params, n_inputs: int, u_init):
+        return self.learner.init(params, n_inputs, u_init)
+
+    def step(self, params, state, x, reinforcement, u, teacher=None):
+        index, state = self.learner.step(params, state, x, reinforcement, u, teacher)
+        return jnp.asarray(DA_COMMANDS, jnp.float32)[index], state
+
+
+def da_inputs(env: WalkerEnv, senses: dict):
+    """float32 [N_DA_INPUTS]: what the RIDA driver's DA sees."""
+    closeness = 1.0 - senses["ranges"] / env.max_range
+    lateral = jnp.clip(senses["lateral"] / (env.course.lane_width / 2), -1.0, 1.0)
+    heading = jnp.clip(senses["heading_error"] / jnp.pi, -1.0, 1.0)
+    return jnp.concatenate([senses["whiskers"].astype(jnp.float32), closeness, jnp.stack([lateral, heading])])
 
 
 @struct.dataclass
@@ -44,6 +93,8 @@ class TrialParams:
     light: LightSeekParams
     lights: LightParams
     pose: jnp.ndarray  # float32 [3]: start x, y (m), yaw (rad)
+    learner: RRNNParams  # the RIDA driver's DA (unused by a profile driver)
+    progress_reward: jnp.ndarray  # float32 []: the RIDA driver's reward per step at full speed along the course
 
 
 @struct.dataclass
@@ -70,6 +121,8 @@ class TrialSpec:
     max_time: float = 90.0
     record_every: int = 5
     separation: float = 0.25
+    driver: str = "profile"  # "profile": a simulated person (drivers.py); "rida": an RRNN DA under the RIs
+    learner: RRNN = RRNN()
 
     def __post_init__(self):
         if not (isinstance(self.max_time, (int, float)) and 0 < self.max_time < 1e5):
@@ -78,6 +131,8 @@ class TrialSpec:
             raise ValueError(f"record_every: {self.record_every!r}; expected a positive int")
         if not (isinstance(self.separation, (int, float)) and 0 <= self.separation < 1e3):
             raise ValueError(f"separation: {self.separation!r}; expected a non-negative number of seconds")
+        if self.driver not in DRIVERS:
+            raise ValueError(f"driver: {self.driver!r}; expected one of {', '.join(DRIVERS)}")
 
 
 def reflexes(env: WalkerEnv) -> tuple:
@@ -94,6 +149,8 @@ def default_params(env: WalkerEnv, driver: drivers.DriverParams, strategy: int =
         light=light_ri.params(),
         lights=lights if lights is not None else env._lights,
         pose=jnp.asarray(env.course.start, jnp.float32),
+        learner=RRNN().params(),
+        progress_reward=jnp.float32(0.1),
     )
 
 
@@ -109,16 +166,23 @@ def make_trial(env: WalkerEnv, spec: TrialSpec = TrialSpec()):
     dt = env.control_dt
     steps = n_steps(env, spec)
     n_obstacles = len(env.scene.obstacle_geoms)
+    learner = DriveLearner(spec.learner)
+    no_noise = tuple(jnp.zeros((0,), jnp.float32) for _ in ris)
 
     def trial(seed, params: TrialParams) -> TrialResult:
         state = env.reset(jax.random.key(seed), pose=params.pose)
         state = env.with_lights(state, params.lights)
-        ri_states = tuple(r.init() for r in ris)
+        if spec.driver == "rida":
+            u_init = rng.uniform("hash", seed, 0, STREAM_DA_INIT, (learner.n_init(N_DA_INPUTS),))
+            learner_state = learner.init(params.learner, N_DA_INPUTS, u_init)
+        else:
+            learner_state = ()
+        agent = core.init_state(learner_state, tuple(r.init() for r in ris), jnp.zeros(2, jnp.float32))
         zero = jnp.int32(0)
         carry = dict(
             env=state,
             driver=drivers.init(),
-            ris=ri_states,
+            agent=agent,
             whiskers=jnp.full(2, jnp.inf, jnp.float32),
             touching=jnp.full(n_obstacles, jnp.inf, jnp.float32),
             contacts=zero,
@@ -137,17 +201,23 @@ def make_trial(env: WalkerEnv, spec: TrialSpec = TrialSpec()):
 
         def step(carry, t):
             senses = env.senses(carry["env"])
-            u = rng.uniform("hash", seed, t, STREAM_DRIVER, (drivers.N_NOISE,))
-            command, driver = drivers.drive(params.driver, carry["driver"], senses, u, dt)
-            decision, ri_states = core.decide(
-                ris,
-                (params.light, params.whiskers),
-                carry["ris"],
-                senses,
-                command,
-                tuple(jnp.zeros((0,), jnp.float32) for _ in ris),
-            )
+            ri_params = (params.light, params.whiskers)
+            if spec.driver == "rida":  # the DA learns from the last step's reinforcement, then proposes
+                u = rng.uniform("hash", seed, t, STREAM_DA, (learner.n_noise,))
+                x = da_inputs(env, senses)
+                decision, agent = core.rida_step(
+                    learner, ris, params.learner, ri_params, carry["agent"], x, senses, u, no_noise
+                )
+                driver = carry["driver"]
+            else:
+                u = rng.uniform("hash", seed, t, STREAM_DRIVER, (drivers.N_NOISE,))
+                command, driver = drivers.drive(params.driver, carry["driver"], senses, u, dt)
+                decision, ri_states = core.decide(ris, ri_params, carry["agent"].reflexes, senses, command, no_noise)
+                agent = carry["agent"].replace(reflexes=ri_states)
             state = env.step(carry["env"], decision.action)
+            if spec.driver == "rida":  # the world's reward for the DA's own move: progress along the course
+                speed = jnp.clip(state.reward / (0.3 * dt), -1.0, 1.0)
+                agent = core.reinforce(agent, decision, params.progress_reward * speed)
             walker = state.info["walker"]
             live = ~carry["over"]
             # A contact is new when that whisker or obstacle has been clear for `separation` s.
@@ -159,7 +229,7 @@ def make_trial(env: WalkerEnv, spec: TrialSpec = TrialSpec()):
             carry = dict(
                 env=state,
                 driver=driver,
-                ris=ri_states,
+                agent=agent,
                 whiskers=jnp.where(walker.whiskers, 0.0, carry["whiskers"] + dt),
                 touching=jnp.where(walker.touching, 0.0, carry["touching"] + dt),
                 contacts=carry["contacts"] + new_touch.sum(dtype=jnp.int32),
