@@ -124,7 +124,8 @@ def _progress(total: int, enabled: bool):
 
 def table(results: dict) -> dict:
     """Per strategy: each metric's mean and 95% CI over drivers x seeds, the thesis's values
-    and their mean, and the share of walkers that finished."""
+    and their mean, the pylons displaced (more than 1 cm), and the share of walkers that
+    finished."""
     rows = {}
     for i, s in enumerate(results["strategies"].tolist()):
         row = {"name": NAMES[s], "wiring": STRATEGIES[s][0], "sustain_s": STRATEGIES[s][1]}
@@ -133,6 +134,8 @@ def table(results: dict) -> dict:
             thesis = THESIS[s][m]
             row[m]["thesis"] = list(thesis) if thesis is not None else None
             row[m]["thesis_mean"] = float(np.mean(thesis)) if thesis is not None else None
+        if "displacement" in results:  # pylons pushed more than 1 cm from where they stood
+            row["pylons_displaced"] = mean_summary((results["displacement"][i] > 0.01).sum(-1).reshape(-1))
         row["finished"] = float(results["finished"][i].mean())
         row["fell"] = float(results["fell"][i].mean())
         row["n"] = int(results["collisions"][i].size)
