@@ -24,10 +24,18 @@ class UsageError(ValueError):
     pass
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with its errors as one line (``ridax run: error: ... (see --help)``), exit 2."""
+
+    def error(self, message):
+        print(f"{self.prog}: error: {message} (see {self.prog} --help)", file=sys.stderr)
+        sys.exit(2)
+
+
 def _parser() -> argparse.ArgumentParser:
     import ridax
 
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="ridax", description="The Reflexive Instructor with Deliberate Apprentice architecture in JAX."
     )
     parser.add_argument("--version", action="version", version=f"ridax {ridax.__version__}")
@@ -200,12 +208,6 @@ def _add_sweep_parser(sub) -> None:
     )
     swp.add_argument("--num-processes", default=None, help="jax.distributed: number of processes")
     swp.add_argument("--process-id", default=None, help="jax.distributed: this process's index")
-
-    def error(message):  # argparse's own errors, as one line
-        print(f"ridax sweep: error: {message} (see ridax sweep --help)", file=sys.stderr)
-        sys.exit(2)
-
-    swp.error = error
 
 
 def _variant_configs(args):
@@ -475,6 +477,10 @@ def cmd_run(args) -> int:
     _check_output_paths(args)
     configs = _variant_configs(args)
     out = Path(args.out) if args.out else None
+    from ridax import engine as engine_lib
+
+    for _, config, _ in configs:  # too many seeds for this machine: one line, before anything runs
+        engine_lib.check_memory(config, args.seeds, args.steps)
     learners, loaded_history = {}, []
     if args.load_da:
         from ridax import engine, reports

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import os
 import warnings
 from typing import Any
 
@@ -104,6 +105,11 @@ class VehicleConfig:
     def __post_init__(self):
         if not isinstance(self.arena, arena_lib.Arena):
             raise ValueError(f"arena: expected a ridax.arena.Arena, got {type(self.arena).__name__}")
+        if not isinstance(self.learner, core.Learner):
+            raise ValueError(
+                f"learner: {self.learner!r} is not a learner (it needs name, n_noise, n_init, params, init and step; "
+                "e.g. ridax.learners.RRNN())"
+            )
         if not isinstance(self.reflexes, tuple):
             raise ValueError("reflexes: expected a tuple of reflexes")
         if not self.da_inputs or any(name not in DA_INPUTS for name in self.da_inputs):
@@ -114,10 +120,7 @@ class VehicleConfig:
             if isinstance(shaper, PolicyReflex):
                 raise ValueError(f"shaping: {shaper.name!r} is a trained-DA RI (from_policy); it can only be a reflex")
         if self.light is not None:
-            try:
-                row, col = (int(v) for v in self.light)
-            except (TypeError, ValueError):
-                raise ValueError(f"light: expected (row, col), got {self.light!r}") from None
+            row, col = arena_lib.cells(self.light, 2, "light", "expected (row, col) integers")
             if not self.arena.is_free(row, col):
                 raise ValueError(f"light: ({row}, {col}) is outside arena {self.arena.name!r} or inside a wall")
             object.__setattr__(self, "light", (row, col))
@@ -681,6 +684,38 @@ def _compiled_grid(config: VehicleConfig, steps: int, record: str):
     return jit(jax.vmap(make_run(config, steps, record), in_axes=(None, 0)))
 
 
+#: Seed counts from which :func:`run` estimates its memory before allocating anything.
+CHECK_MEMORY_FROM = 1 << 16
+
+
+def bytes_per_seed(config: VehicleConfig, steps: int, record: str = "full") -> int:
+    """Bytes one seed's :class:`Result` holds (its final state and its records), from an
+    abstract trace of the run (nothing is compiled or allocated)."""
+    run_one = make_run_one(config, steps, record)
+    out = jax.eval_shape(lambda s: run_one(s, config.params(), None, None), jax.ShapeDtypeStruct((), jnp.uint32))
+    return int(sum(np.prod(leaf.shape, dtype=np.int64) * leaf.dtype.itemsize for leaf in jax.tree.leaves(out)))
+
+
+def check_memory(config: VehicleConfig, n_seeds: int, steps: int, record: str = "full") -> None:
+    """ValueError, with the figures, when ``n_seeds`` seeds' results would not fit in this
+    machine's memory (checked from :data:`CHECK_MEMORY_FROM` seeds on, before allocating)."""
+    if n_seeds < CHECK_MEMORY_FROM:
+        return
+    try:
+        total = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (AttributeError, ValueError, OSError):
+        return
+    per_seed = bytes_per_seed(config, steps, record)
+    need = per_seed * n_seeds * 2  # the result, and its copy on the way to the host
+    if need > total:
+        hint = "record='bins', " if record == "full" else ""
+        raise ValueError(
+            f"seeds: {n_seeds} seeds x {steps} steps need about {need / 2**30:.1f} GiB ({per_seed} bytes per seed "
+            f"with record={record!r}, twice), more than this machine's {total / 2**30:.1f} GiB; use fewer seeds, "
+            f"{hint}or ridax sweep, which runs and stores them in chunks"
+        )
+
+
 def seeds_array(seeds) -> np.ndarray:
     """Validate `seeds` (a count, or integer seeds) into uint32 [S]; ValueError names the problem."""
     if isinstance(seeds, (int, np.integer)) and not isinstance(seeds, bool):
@@ -840,12 +875,14 @@ def run(
     """
     if not isinstance(config, VehicleConfig):
         raise ValueError(f"config: expected a VehicleConfig, got {type(config).__name__}")
-    seed_array = seeds_array(seeds)
-    n_seeds = len(seed_array)
     steps = config.protocol_steps if steps is None else steps
     _validate.integer("steps", steps, lo=1)
-    devices = resolve_devices(devices)
     _validate.choice("record", record, RECORDS)
+    if isinstance(seeds, (int, np.integer)) and not isinstance(seeds, bool):
+        check_memory(config, int(seeds), int(steps), record)
+    seed_array = seeds_array(seeds)
+    n_seeds = len(seed_array)
+    devices = resolve_devices(devices)
     params = check_params(config, params)
     warn_divergence(config, params)
     if learner is not None:

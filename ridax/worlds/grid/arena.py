@@ -86,10 +86,7 @@ class Arena:
 
     def validate_pose(self, pose, field: str = "start") -> tuple[int, int, int]:
         """Check a (row, col, heading) pose in plain Python; raises ValueError naming `field`."""
-        try:
-            row, col, heading = (int(v) for v in pose)
-        except (TypeError, ValueError):
-            raise ValueError(f"{field}: a pose is (row, col, heading) integers, got {pose!r}") from None
+        row, col, heading = cells(pose, 3, field, "a pose is (row, col, heading) integers")
         h, w = self.shape
         if not (0 <= row < h and 0 <= col < w):
             raise ValueError(f"{field}: ({row}, {col}) is outside the {h} x {w} arena {self.name!r}")
@@ -105,6 +102,25 @@ class Arena:
     @functools.cached_property
     def tables(self) -> "ArenaTables":
         return ArenaTables.build(self)
+
+
+def cells(values, n: int, field: str, what: str) -> tuple[int, ...]:
+    """``n`` integers from ``values``, refusing what would be truncated or is not a number:
+    floats with a fraction, bools, strings (ValueError naming ``field``)."""
+    try:
+        items = tuple(values)
+    except TypeError:
+        raise ValueError(f"{field}: {what}, got {values!r}") from None
+    out = []
+    for v in items:
+        if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, float, np.integer, np.floating)):
+            raise ValueError(f"{field}: {what}, got {values!r}")
+        if not float(v).is_integer():
+            raise ValueError(f"{field}: {what}, got {values!r} ({v} is not a whole number)")
+        out.append(int(v))
+    if len(out) != n:
+        raise ValueError(f"{field}: {what}, got {values!r}")
+    return tuple(out)
 
 
 def _validate_rows(rows) -> None:

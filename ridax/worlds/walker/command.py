@@ -42,6 +42,9 @@ def add_parser(sub) -> None:
     trial.add_argument("--seeds", default="4", help="trials per driver and strategy (default 4)")
     trial.add_argument("--first-seed", default="0", help="the first seed (default 0)")
     trial.add_argument("--max-time", default="90", help="seconds a trial may last (default 90)")
+    trial.add_argument("--short-sustain", default="0.5", help='seconds of strategies 2 and 4 ("< 1 s"; default 0.5)')
+    trial.add_argument("--long-sustain", default="1.5", help='seconds of strategies 3 and 5 ("about 1.5"; default 1.5)')
+    trial.add_argument("--backup", default="1", help="the cross-connection's reverse speed, 0-1 (default 1: full)")
     trial.add_argument("--mjcf", default=None, help="the walker body's MJCF (default: the packaged SOLENODON IV)")
     trial.add_argument("--devices", default=None, help="shard over the first N local devices (default: all)")
     trial.add_argument("--out", default=None, help="directory for walker_trials.json and course.png")
@@ -81,6 +84,13 @@ def _int(name: str, text, lo: int) -> int:
     return value
 
 
+def _float(name: str, text) -> float:
+    try:
+        return float(str(text))
+    except ValueError:
+        raise ValueError(f"{name}: {text!r}; expected a number") from None
+
+
 def run(args) -> int:
     import math
     from pathlib import Path
@@ -101,6 +111,13 @@ def run(args) -> int:
     if not (math.isfinite(max_time) and max_time > 0):
         raise ValueError(f"--max-time: {args.max_time}; expected a positive number of seconds")
     devices = None if args.devices is None else _int("--devices", args.devices, 1)
+    from ridax.worlds.walker.reflexes import Readings
+
+    readings = Readings(
+        short=_float("--short-sustain", args.short_sustain),
+        long=_float("--long-sustain", args.long_sustain),
+        backup=_float("--backup", args.backup),
+    )
     out = Path(args.out) if args.out is not None else None
     if out is not None and out.exists() and not out.is_dir():
         raise ValueError(f"--out: {out} exists and is not a directory")
@@ -118,7 +135,15 @@ def run(args) -> int:
     env = WalkerEnv(body=args.mjcf)
     spec = TrialSpec(max_time=max_time, driver=args.driver)
     results = experiment.run_trials(
-        strategies, n_drivers, n_seeds, spec, env, first_seed=first, devices=devices, progress=not args.no_progress
+        strategies,
+        n_drivers,
+        n_seeds,
+        spec,
+        env,
+        first_seed=first,
+        devices=devices,
+        progress=not args.no_progress,
+        readings=readings,
     )
     rows = experiment.table(results)
     claims = experiment.ordering(results)
@@ -135,6 +160,7 @@ def run(args) -> int:
             "seeds": results["seeds"].tolist(),
             "max_time_s": max_time,
             "control_dt_s": float(results["dt"]),
+            "readings": {"short_sustain_s": readings.short, "long_sustain_s": readings.long, "backup": readings.backup},
         }
         # the picture: strategy 4 where run (the thesis's best), else the first; driver 1, first seed
         i = strategies.index(4) if 4 in strategies else 0

@@ -24,7 +24,7 @@ from ridax import engine
 from ridax.stats import format_ci, mean_summary
 from ridax.worlds.walker import drivers as drivers_lib
 from ridax.worlds.walker.env import WalkerEnv
-from ridax.worlds.walker.reflexes import STRATEGIES, check_strategy
+from ridax.worlds.walker.reflexes import STRATEGIES, Readings, check_strategy
 from ridax.worlds.walker.trial import TrialSpec, default_params, make_trial
 
 METRICS = ("sensor_contacts", "collisions", "time_s")
@@ -62,6 +62,7 @@ def run_trials(
     devices=None,
     progress: bool = True,
     keep_paths: bool = True,
+    readings: Readings | None = None,
 ) -> dict:
     """Run every strategy x driver x seed once. Returns numpy arrays [strategies, drivers,
     seeds] of the :class:`TrialResult` counts (``path`` and ``events`` add their time axis
@@ -84,7 +85,7 @@ def run_trials(
         for d, name in enumerate(names):
             for j in range(n_seeds):
                 profile = drivers_lib.PROFILES.get(name, drivers_lib.PROFILES["steady"])  # unused by "rida"
-                params.append(default_params(env, profile, s))
+                params.append(default_params(env, profile, s, readings=readings))
                 seed_values.append(first_seed + d * n_seeds + j)
     total = len(params)
     chunk = int(math.ceil(min(chunk, total) / len(devs)) * len(devs))
@@ -111,6 +112,9 @@ def run_trials(
     out["seeds"] = np.asarray(seed_values[: n_drivers * n_seeds]).reshape(n_drivers, n_seeds)
     out["dt"] = np.float32(env.control_dt)
     out["max_time"] = np.float32(spec.max_time)
+    readings = readings or Readings()
+    out["sustain_s"] = np.asarray([readings.sustain(s) for s in strategies], np.float32)
+    out["backup"] = np.float32(readings.backup)
     return out
 
 
@@ -128,7 +132,8 @@ def table(results: dict) -> dict:
     finished."""
     rows = {}
     for i, s in enumerate(results["strategies"].tolist()):
-        row = {"name": NAMES[s], "wiring": STRATEGIES[s][0], "sustain_s": STRATEGIES[s][1]}
+        sustain = float(results["sustain_s"][i]) if "sustain_s" in results else STRATEGIES[s][1]
+        row = {"name": NAMES[s], "wiring": STRATEGIES[s][0], "sustain_s": sustain}
         for m in METRICS:
             row[m] = mean_summary(results[m][i].reshape(-1).astype(np.float64))
             thesis = THESIS[s][m]

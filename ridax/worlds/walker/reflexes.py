@@ -49,6 +49,25 @@ STRATEGIES = {
 }
 
 
+@dataclasses.dataclass(frozen=True)
+class Readings:
+    """The open readings of the five strategies (named options, measured in
+    ``scripts/walker_readings.py``): the short and long sustain (s) and the cross-connection's
+    reverse speed (1: full power, the text's "force the other side's legs to back-up")."""
+
+    short: float = STRATEGIES[2][1]
+    long: float = STRATEGIES[3][1]
+    backup: float = 1.0
+
+    def __post_init__(self):
+        check_sustain(self.short, "short sustain")
+        check_sustain(self.long, "long sustain")
+        _validate.number("backup", self.backup, 0.0, 1.0)
+
+    def sustain(self, strategy: int) -> float:
+        return 0.0 if strategy == 1 else (self.short if strategy in (2, 4) else self.long)
+
+
 def check_strategy(strategy) -> int:
     if isinstance(strategy, bool) or not isinstance(strategy, int) or strategy not in STRATEGIES:
         raise ValueError(f"strategy: {strategy!r}; expected 1 to 5 (1 none, 2-3 shunted, 4-5 cross-connected)")
@@ -90,10 +109,12 @@ class WhiskerReflex:
         _validate.integer(f"reflex {self.name}.rank", self.rank, lo=1)
 
     @classmethod
-    def strategy(cls, number: int, **kwargs) -> WhiskerReflex:
-        """The RI of the thesis's strategy ``number`` (1-5; see :data:`STRATEGIES`)."""
-        wiring, sustain = STRATEGIES[check_strategy(number)]
-        return cls(wiring=wiring, sustain=sustain, **kwargs)
+    def strategy(cls, number: int, readings: Readings | None = None, **kwargs) -> WhiskerReflex:
+        """The RI of the thesis's strategy ``number`` (1-5; see :data:`STRATEGIES`), under
+        ``readings`` (default :class:`Readings`: 0.5 s / 1.5 s, full-power backup)."""
+        readings = readings or Readings()
+        wiring, _ = STRATEGIES[check_strategy(number)]
+        return cls(wiring=wiring, sustain=readings.sustain(number), backup=readings.backup, **kwargs)
 
     def params(self) -> WhiskerParams:
         return WhiskerParams(

@@ -38,7 +38,7 @@ from ridax import core, rng
 from ridax.learners import RRNN, RRNNParams
 from ridax.worlds.walker import drivers
 from ridax.worlds.walker.env import LightParams, WalkerEnv
-from ridax.worlds.walker.reflexes import LightSeekingReflex, LightSeekParams, WhiskerParams, WhiskerReflex
+from ridax.worlds.walker.reflexes import LightSeekingReflex, LightSeekParams, Readings, WhiskerParams, WhiskerReflex
 
 STREAM_DRIVER = 0x57440000
 STREAM_DA = 0x57440001
@@ -140,12 +140,15 @@ def reflexes(env: WalkerEnv) -> tuple:
     return (LightSeekingReflex(), WhiskerReflex(dt=env.control_dt))
 
 
-def default_params(env: WalkerEnv, driver: drivers.DriverParams, strategy: int = 4, lights=None) -> TrialParams:
-    """A trial's params: ``driver`` under whisker strategy ``strategy``, lights off unless given."""
+def default_params(
+    env: WalkerEnv, driver: drivers.DriverParams, strategy: int = 4, lights=None, readings: Readings | None = None
+) -> TrialParams:
+    """A trial's params: ``driver`` under whisker strategy ``strategy`` (with ``readings``),
+    lights off unless given."""
     light_ri, _ = reflexes(env)
     return TrialParams(
         driver=driver,
-        whiskers=WhiskerReflex.strategy(strategy, dt=env.control_dt).params(),
+        whiskers=WhiskerReflex.strategy(strategy, readings, dt=env.control_dt).params(),
         light=light_ri.params(),
         lights=lights if lights is not None else env._lights,
         pose=jnp.asarray(env.course.start, jnp.float32),

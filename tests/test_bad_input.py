@@ -1,0 +1,71 @@
+"""Bad input in Python and on the command line: one clear error naming what is wrong, raised
+before anything is compiled, allocated or written."""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+import pytest
+
+import ridax
+from ridax import cli, core, learners, tasks
+
+
+@pytest.mark.parametrize("start", [(2.7, 2, 0), (True, 2, 0), ("2", 2, 0), (2, 2), (2, 2, 0, 1)])
+def test_a_start_that_would_be_truncated_or_is_not_a_number_is_refused(start):
+    with pytest.raises(ValueError, match="start: a pose is"):
+        tasks.get("task1").replace(start=start)
+
+
+def test_whole_float_starts_are_taken():
+    assert tasks.get("task1").replace(start=(2.0, 2.0, 0.0)).start == (2, 2, 0)
+
+
+def test_a_fractional_light_is_refused():
+    with pytest.raises(ValueError, match="light: expected \\(row, col\\) integers"):
+        tasks.get("task2").replace(light=(2.5, 2.5))
+
+
+@pytest.mark.parametrize("learner", [None, "rrnn", object()])
+def test_a_learner_that_is_not_one_is_refused(learner):
+    with pytest.raises(ValueError, match="learner: .* is not a learner"):
+        tasks.get("task1").replace(learner=learner)
+    tasks.get("task1").replace(learner=learners.Perceptron())  # a real one is fine
+
+
+def test_a_reflex_that_is_not_one_and_an_empty_device_list_are_refused():
+    with pytest.raises(ValueError, match="'x' is not a reflex"):
+        tasks.get("task1").replace(reflexes=("x",))
+    with pytest.raises(ValueError, match="devices: empty list"):
+        ridax.run(tasks.get("task1"), seeds=2, steps=3, devices=[])
+
+
+def test_arbitrate_with_no_reflexes_returns_the_das_action():
+    out = core.arbitrate(jnp.int32(3), [])
+    assert int(out.action) == 3 and int(out.winner) == 0 and float(out.reinforcement) == 0.0
+
+
+def test_too_many_seeds_for_this_machine_is_one_line_before_allocating(capsys):
+    with pytest.raises(ValueError, match="seeds: 4294967296 seeds x 10 steps need about .* GiB"):
+        ridax.run(tasks.get("task1"), seeds=2**32, steps=10)
+    assert cli.main(["run", "task1", "--seeds", str(2**32), "--steps", "10"]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""  # nothing printed before the refusal
+    assert captured.err.count("\n") == 1 and "GiB" in captured.err
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["run", "task1", "--seeds", "abc"],
+        ["compare", "task1", "task0", "--steps", "x"],
+        ["run", "task9"],
+        ["walker", "trial", "--bogus"],
+        [],
+    ],
+)
+def test_argument_errors_are_one_line_not_a_usage_dump(argv, capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        cli.main(argv)
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "error:" in err and "usage:" not in err, err
