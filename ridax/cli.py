@@ -695,6 +695,10 @@ def main(argv=None) -> int:
     except ValueError as error:  # configuration and input errors, raised before compiling
         print(f"ridax: error: {error}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # `ridax run ... | head`: the reader left; say nothing more
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 1
 
 
 if __name__ == "__main__":

@@ -22,15 +22,23 @@ from ridax.reflexes import CollisionReflex, LightAvoidingReflex, LightSeekingRef
 THESIS_START = (2, 2, 0)
 
 
+def start_of(arena: arena_lib.Arena) -> tuple[int, int, int]:
+    """Where a task's vehicle starts on ``arena``: its map's first ``S`` cell (in reading
+    order) at heading 0, or, on a map without one, the thesis's start (2, 2, 0)."""
+    starts = arena.starts
+    return (*starts[0], 0) if starts else THESIS_START
+
+
 def task0(arena: arena_lib.Arena | None = None, sustain: int = 1, ri: bool = True) -> VehicleConfig:
     """Task 0 (7.3): reflexive avoidance. The collision RI alone over a DA that goes forward.
     ``ri=False``: the same vehicle with no RI, driving into the first wall."""
+    arena = arena or arena_lib.thesis()
     return VehicleConfig(
         name="task0" if ri else "task0-no-ri",
-        arena=arena or arena_lib.thesis(),
+        arena=arena,
         learner=Forward(),
         reflexes=(CollisionReflex(sustain=sustain),) if ri else (),
-        start=THESIS_START,
+        start=start_of(arena),
     )
 
 
@@ -42,12 +50,13 @@ def task1(
     ``ri=False`` is the thesis's comparison vehicle: the same DA, no RI; a collision still
     gives it -1 (``collision_reinforcement``) but nothing overrides its move.
     """
+    arena = arena or arena_lib.thesis()
     return VehicleConfig(
         name="task1" if ri else "task1-no-ri",
-        arena=arena or arena_lib.thesis(),
+        arena=arena,
         learner=learner or RRNN(),
         reflexes=(CollisionReflex(sustain=sustain),) if ri else (),
-        start=THESIS_START,
+        start=start_of(arena),
     )
 
 
@@ -162,7 +171,7 @@ def task4_training(
         learner=Perceptron(mode=mode),
         da_inputs=("sonar_near",),
         reflexes=(teacher, CollisionReflex(rank=2)) if taught else (),
-        start=THESIS_START,
+        start=start_of(arena),
     )
 
 
@@ -182,7 +191,7 @@ def task4(
         arena=training.arena,
         learner=training.learner,
         da_inputs=training.da_inputs,
-        start=THESIS_START,
+        start=start_of(training.arena),
         pretrain=((training, training_steps),),
     )
 

@@ -69,3 +69,16 @@ def test_argument_errors_are_one_line_not_a_usage_dump(argv, capsys):
     assert exit_info.value.code == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "error:" in err and "usage:" not in err, err
+
+
+def test_a_maps_s_is_the_start(tmp_path, capsys):
+    from ridax.worlds.grid import arena as arena_lib
+
+    path = tmp_path / "s.txt"
+    path.write_text("#######\n#.....#\n#...S.#\n#.....#\n#######\n")
+    arena = arena_lib.load(str(path))
+    for name in ("task0", "task1", "task4"):
+        assert tasks.task(name).config(arena=arena).start == (2, 4, 0), name
+    assert tasks.get("task1").start == (2, 2, 0)  # the thesis's map has no S: the thesis's start
+    result = ridax.run(tasks.task("task1").config(arena=arena), seeds=2, steps=3, record="full")
+    assert [tuple(p) for p in result.poses[:, 0].tolist()] == [(2, 4, 0), (2, 4, 0)]
