@@ -82,3 +82,12 @@ def test_a_maps_s_is_the_start(tmp_path, capsys):
     assert tasks.get("task1").start == (2, 2, 0)  # the thesis's map has no S: the thesis's start
     result = ridax.run(tasks.task("task1").config(arena=arena), seeds=2, steps=3, record="full")
     assert [tuple(p) for p in result.poses[:, 0].tolist()] == [(2, 4, 0), (2, 4, 0)]
+
+
+def test_a_sweep_grid_with_a_repeated_value_is_refused(tmp_path, capsys):
+    with pytest.raises(ValueError, match="given twice"):
+        ridax.sweep("task1", 2, 5, grid={"learner.action_rate": [0.3, 0.5, 0.3]}, out=str(tmp_path / "s"))
+    argv = ["sweep", "task1", "--seeds", "2", "--steps", "5", "--grid", "collision.sustain=1,2,01", "--out"]
+    assert cli.main([*argv, str(tmp_path / "t")]) == 2
+    assert "given twice" in capsys.readouterr().err
+    assert not (tmp_path / "s").exists() and not (tmp_path / "t").exists()

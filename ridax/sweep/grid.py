@@ -180,6 +180,9 @@ def _normalise_grid(config, grid) -> dict[str, list]:
         if not values:
             raise ValueError(f"grid {name}: no values given")
         out[name] = [_coerce(name, entry["dtype"], v) for v in values]
+        repeated = sorted({v for v in out[name] if out[name].count(v) > 1})
+        if repeated:
+            raise ValueError(f"grid {name}: the value {repeated[0]!r} is given twice (each grid point once)")
         for value in out[name]:  # each value alone, so the message names the bad one
             _point_config(config, {name: value}, table)
     return out
