@@ -91,3 +91,11 @@ def test_a_sweep_grid_with_a_repeated_value_is_refused(tmp_path, capsys):
     assert cli.main([*argv, str(tmp_path / "t")]) == 2
     assert "given twice" in capsys.readouterr().err
     assert not (tmp_path / "s").exists() and not (tmp_path / "t").exists()
+
+
+def test_a_map_that_is_not_utf8_is_refused_naming_the_file(tmp_path, capsys):
+    path = tmp_path / "latin.txt"
+    path.write_bytes(b"#####\n#.\xff.#\n#####\n")
+    assert cli.main(["run", "task1", "--arena", str(path), "--seeds", "2", "--steps", "3"]) == 2
+    err = capsys.readouterr().err
+    assert "latin.txt" in err and "UTF-8" in err and err.count("\n") == 1

@@ -160,7 +160,15 @@ def load(path_or_name: str | Path) -> Arena:
         raise ValueError(f"arena: no map file {str(path)!r} and no built-in arena of that name")
     if not path.is_file():
         raise ValueError(f"arena: no map file {str(path)!r}")
-    return from_ascii(path.read_text(), name=path.stem)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as error:
+        raise ValueError(
+            f"arena: map file {str(path)!r} is not UTF-8 text (byte {error.start}: {error.reason})"
+        ) from None
+    except OSError as error:
+        raise ValueError(f"arena: map file {str(path)!r} cannot be read: {error.strerror}") from None
+    return from_ascii(text, name=path.stem)
 
 
 def thesis() -> Arena:
