@@ -752,7 +752,8 @@ def warn_divergence(config: VehicleConfig, params=None) -> list[str]:
 
 
 def check_params(config: VehicleConfig, params) -> Params:
-    """Check a user-supplied params pytree against the config's structure and for NaNs."""
+    """Check a user-supplied params pytree against the config's structure, for NaNs, and each
+    changed value against the range of the static field behind it (as a sweep grid is)."""
     if params is None:
         return config.params()
     reference = config.params()
@@ -762,6 +763,9 @@ def check_params(config: VehicleConfig, params) -> Params:
         value = np.asarray(leaf)
         if np.issubdtype(value.dtype, np.floating) and not np.all(np.isfinite(value)):
             raise ValueError(f"params{jax.tree_util.keystr(path)}: must be finite")
+    from ridax.sweep.grid import check_values  # the sweep's range checks, for the same fields
+
+    check_values(config, params)
     return params
 
 

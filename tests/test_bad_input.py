@@ -99,3 +99,16 @@ def test_a_map_that_is_not_utf8_is_refused_naming_the_file(tmp_path, capsys):
     assert cli.main(["run", "task1", "--arena", str(path), "--seeds", "2", "--steps", "3"]) == 2
     err = capsys.readouterr().err
     assert "latin.txt" in err and "UTF-8" in err and err.count("\n") == 1
+
+
+@pytest.mark.parametrize(("name", "value"), [("learner.action_rate", -5.0), ("collision.sustain", -3)])
+def test_traced_params_given_to_run_get_the_sweeps_range_checks(name, value):
+    from ridax.sweep.grid import set_param
+
+    config = tasks.get("task1")
+    params = set_param(config, config.params(), name, value)
+    with pytest.raises(ValueError, match=f"params {name}="):
+        ridax.run(config, seeds=2, steps=3, params=params)
+    grid = set_param(config, config.params(), "learner.action_rate", jnp.asarray([0.3, 2.0]))
+    with pytest.raises(ValueError, match="2.0 is above"):  # a leaf with a grid axis: its extremes
+        ridax.engine.check_params(config, grid)

@@ -162,6 +162,29 @@ def _point_config(config, assignment: Mapping[str, Any], table):
     return config, unresolved
 
 
+def check_values(config, params) -> None:
+    """The range checks of the static fields behind each numeric leaf of ``params`` that
+    differs from ``config.params()`` (its smallest and largest value, so leaves with grid axes
+    are covered): ValueError ``params <name>=<value>: ...``, as a sweep grid is checked."""
+    import jax
+
+    table = _param_table(config)
+    leaves, reference = jax.tree.leaves(params), jax.tree.leaves(config.params())
+    for name, entry in table.items():
+        if "ambiguous" in entry:
+            continue
+        value = np.asarray(leaves[entry["index"]])
+        if value.size == 0 or np.array_equal(
+            value, np.broadcast_to(np.asarray(reference[entry["index"]]), value.shape)
+        ):
+            continue
+        for extreme in sorted({value.min().item(), value.max().item()}):
+            try:
+                _point_config(config, {name: extreme}, table)
+            except ValueError as error:
+                raise ValueError("params" + str(error)[len("grid") :]) from None
+
+
 def _normalise_grid(config, grid) -> dict[str, list]:
     """Validate `grid` ({name: values}) into {name: [int | float]}; ValueError names the problem."""
     if grid is None:
