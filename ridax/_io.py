@@ -80,6 +80,21 @@ def staged_directory(out: str | os.PathLike):
     shutil.rmtree(stage, ignore_errors=True)
 
 
+def check_output_dir(path: str | os.PathLike, flag: str = "--out") -> None:
+    """ValueError, naming ``flag``, unless ``path`` is a directory or can be made as one:
+    an existing non-directory on the way, or a nearest existing folder that is not writable."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise ValueError(f"{flag}: {path} exists and is not a directory")
+    ancestor = path
+    while not ancestor.exists() and ancestor != ancestor.parent:
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise ValueError(f"{flag}: {path} cannot be made: {ancestor} is not a directory")
+    if not os.access(ancestor, os.W_OK | os.X_OK):
+        raise ValueError(f"{flag}: {ancestor} is not writable")
+
+
 def atomic_write(path: str | os.PathLike, write: Callable[[IO[bytes]], Any]) -> Path:
     """Write a file via ``write(fileobj)`` so that ``path`` is either untouched or complete.
 

@@ -691,6 +691,10 @@ def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     warnings.showwarning = _warning_line  # a known-divergent setting is one line on stderr
     try:
+        if getattr(args, "out", None):  # before anything is computed
+            from ridax import _io
+
+            _io.check_output_dir(args.out)
         return {"run": cmd_run, "compare": cmd_compare, "sweep": cmd_sweep, "walker": cmd_walker}[args.command](args)
     except ValueError as error:  # configuration and input errors, raised before compiling
         print(f"ridax: error: {error}", file=sys.stderr)

@@ -112,3 +112,28 @@ def test_traced_params_given_to_run_get_the_sweeps_range_checks(name, value):
     grid = set_param(config, config.params(), "learner.action_rate", jnp.asarray([0.3, 2.0]))
     with pytest.raises(ValueError, match="2.0 is above"):  # a leaf with a grid axis: its extremes
         ridax.engine.check_params(config, grid)
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["run", "task1", "--seeds", "2", "--steps", "3"],
+        ["compare", "task1", "task0", "--seeds", "2", "--steps", "3"],
+        ["sweep", "task1", "--seeds", "2", "--steps", "3"],
+        ["walker", "trial", "--seeds", "1", "--drivers", "1"],
+    ],
+)
+def test_an_out_that_cannot_be_a_directory_is_one_line_before_computing(argv, tmp_path, capsys, monkeypatch):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("x")
+    for out in (blocker, blocker / "sub"):
+        assert cli.main([*argv, "--out", str(out)]) == 2
+        err = capsys.readouterr().err
+        assert "--out" in err and err.count("\n") == 1, err
+    import os
+
+    real = os.access
+    monkeypatch.setattr(os, "access", lambda p, mode: False if str(p) == str(tmp_path) else real(p, mode))
+    assert cli.main([*argv, "--out", str(tmp_path / "new")]) == 2  # an unwritable parent (root ignores modes)
+    assert "is not writable" in capsys.readouterr().err
+    assert blocker.read_text() == "x" and not (tmp_path / "new").exists()
