@@ -703,6 +703,19 @@ def main(argv=None) -> int:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return 1
+    except KeyboardInterrupt:  # outputs are staged and moved in only when complete
+        print(f"ridax {args.command}: interrupted; no output was written", file=sys.stderr)
+        return 130
+    except MemoryError:
+        print(
+            f"ridax {args.command}: error: out of memory; use fewer seeds, or ridax sweep, which runs them in chunks",
+            file=sys.stderr,
+        )
+        return 2
+    except OSError as error:  # a full disk, a folder removed under us: nothing half-written is left
+        where = f" ({error.filename})" if error.filename else ""
+        print(f"ridax {args.command}: error: {error.strerror or error}{where}; no output was written", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

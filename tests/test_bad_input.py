@@ -137,3 +137,31 @@ def test_an_out_that_cannot_be_a_directory_is_one_line_before_computing(argv, tm
     assert cli.main([*argv, "--out", str(tmp_path / "new")]) == 2  # an unwritable parent (root ignores modes)
     assert "is not writable" in capsys.readouterr().err
     assert blocker.read_text() == "x" and not (tmp_path / "new").exists()
+
+
+def test_ctrl_c_a_full_disk_and_out_of_memory_are_one_line_and_leave_nothing(tmp_path, capsys, monkeypatch):
+    import errno
+
+    import ridax.plots
+
+    out = tmp_path / "out"
+    argv = ["run", "task0", "--seeds", "2", "--steps", "10", "--out", str(out)]
+
+    def full_disk(*args, **kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device", "collisions_per_10.png")
+
+    monkeypatch.setattr(ridax.plots, "plot_learning_curves", full_disk)
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err
+    assert "No space left on device (collisions_per_10.png); no output was written" in err and err.count("\n") == 1
+    assert not out.exists()  # the staged outputs were removed, and the folder the run made
+    for error, status, words in ((KeyboardInterrupt(), 130, "interrupted"), (MemoryError(), 2, "out of memory")):
+
+        def fail(*args, error=error, **kwargs):
+            raise error
+
+        monkeypatch.setattr(ridax, "run", fail)
+        assert cli.main(argv) == status
+        err = capsys.readouterr().err
+        assert words in err and err.count("\n") == 1, err
+        assert not out.exists()
