@@ -311,14 +311,23 @@ def _check_output_paths(args) -> None:
         if not os.access(path.parent, os.W_OK | os.X_OK):
             raise UsageError(f"--save-da: {path.parent} is not writable")
     if args.out:
+        from ridax import _io
+
         out = Path(args.out)
-        if out.exists() and not out.is_dir():
-            raise UsageError(f"--out: {out} exists and is not a directory")
-        ancestor = out if out.exists() else next(p for p in out.absolute().parents if p.exists())
-        if not ancestor.is_dir():
-            raise UsageError(f"--out: {ancestor} is not a directory")
-        if not os.access(ancestor, os.W_OK | os.X_OK):
-            raise UsageError(f"--out: {ancestor} is not writable")
+        _io.check_output_dir(out)
+        summary = out / "summary.json"
+        if summary.is_file():  # another run's outputs would mix with this one's
+            try:
+                earlier = json.loads(summary.read_text())
+            except (OSError, ValueError):
+                earlier = {}
+            task = earlier.get("task") or (earlier.get("run") or {}).get("task")  # tasks 0-1, tasks 2-4
+            same = task == args.task and bool(earlier.get("no_ri")) == bool(getattr(args, "no_ri", False))
+            if not same:
+                what = f"task {task!r}" + (" --no-ri" if earlier.get("no_ri") else "")
+                raise UsageError(
+                    f"--out: {out} holds the outputs of {what}; give another folder, so the two runs' files do not mix"
+                )
         if args.save_da and Path(args.save_da).absolute() == out.absolute():
             raise UsageError(f"--save-da: {args.save_da} is also the --out directory")
 

@@ -3,6 +3,8 @@ before anything is compiled, allocated or written."""
 
 from __future__ import annotations
 
+import json
+
 import jax.numpy as jnp
 import pytest
 
@@ -165,3 +167,17 @@ def test_ctrl_c_a_full_disk_and_out_of_memory_are_one_line_and_leave_nothing(tmp
         err = capsys.readouterr().err
         assert words in err and err.count("\n") == 1, err
         assert not out.exists()
+
+
+def test_out_holding_another_tasks_outputs_is_refused_and_the_same_task_rewrites(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert cli.main(["run", "task0", "--seeds", "2", "--steps", "10", "--out", str(out)]) == 0
+    before = sorted(p.name for p in out.iterdir())
+    capsys.readouterr()
+    for argv in (["run", "task1"], ["run", "task0", "--no-ri"], ["run", "task2", "--steps", "10"]):
+        assert cli.main([*argv, "--seeds", "2", "--out", str(out)]) == 2
+        err = capsys.readouterr().err
+        assert "holds the outputs of task 'task0'" in err and err.count("\n") == 1, err
+    assert sorted(p.name for p in out.iterdir()) == before
+    assert cli.main(["run", "task0", "--seeds", "3", "--steps", "10", "--out", str(out)]) == 0  # the same task
+    assert json.loads((out / "summary.json").read_text())["seeds"] == 3
