@@ -93,6 +93,15 @@ def test_a_whisker_fires_on_a_pylon_in_front(env, simulate):
         assert hits.size == 0 or hits[0] >= first  # the whisker touched before the body did
 
 
+def test_whiskers_sense_a_pylon_without_pushing_it(env, simulate):
+    pylon = env.course.pylon_xy()[0]
+    pose = (pylon[0] - 0.105, pylon[1] - 0.05, 0.0)  # the pylon on the left whisker, clear of the torso
+    out = simulate([(s, params(env, drivers.fixed(0.0, 0.0), strategy=1, pose=pose)) for s in range(6)])
+    touched = (out["sensor_contacts"] >= 1) & (out["collisions"] == 0)  # the start jitter is +-2 cm
+    assert touched.sum() >= 3, out["sensor_contacts"]
+    assert out["displacement"][touched].max() < 1e-4  # microswitches, not bumpers
+
+
 def test_collisions_are_real_contacts_that_displace_pylons(env, simulate):
     pylon = env.course.pylon_xy()[0]
     into = (pylon[0] - 0.25, pylon[1], 0.0)  # dead ahead: the pylon slips between the whiskers
@@ -238,7 +247,7 @@ def test_the_course_is_the_thesiss():
     np.testing.assert_allclose(widths[straight], 0.23, atol=1e-3)
     assert widths.max() <= 0.35 + 1e-3 and widths.max() > 0.30
     scene = load(course)
-    assert scene.model.npair == 7 + 3 * 48  # feet and torso on the floor; torso and whiskers on each obstacle
+    assert scene.model.npair == 7 + 48  # feet and torso on the floor; the torso on each obstacle
 
 
 # -- bad input ----------------------------------------------------------------------------------

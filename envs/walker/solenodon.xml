@@ -1,9 +1,9 @@
 <!-- SOLENODON IV (thesis 5.3.2): a six-legged walker, 16 cm wide whisker to whisker and 23 cm
      long whisker to extended rear leg, with left and right drive trains of three legs each.
      Each leg has a swing joint (yaw, fore/aft) and a lift joint, driven by position servos
-     whose targets come from ridax.worlds.walker.gait. The whiskers are sensing geoms: their
-     contact pairs (added by ridax.worlds.walker.course) have a gap so large that they report
-     contacts but exert no force, like the thesis's microswitch whiskers.
+     whose targets come from ridax.worlds.walker.gait. The whiskers are sensing geoms with no
+     contact pairs (microswitches, not bumpers): ridax.worlds.walker.env computes their
+     touches from their simulated poses.
      Every geom has contype = conaffinity = 0: only the explicit <pair>s collide. -->
 <mujoco model="solenodon">
   <compiler angle="radian" autolimits="true"/>

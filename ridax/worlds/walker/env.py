@@ -16,10 +16,11 @@ reflexes, drivers and trials read (:class:`WalkerInfo` fields; see :meth:`senses
 ``state.reward`` is the progress along the course centre line in metres this step.
 ``state.done`` is 1 once the walker has reached the course's end or tipped over.
 
-Whiskers, collisions and pylon displacement come from MJX's contacts and positions. The
-rangefinders and light sensors are computed from the simulated poses in plain jnp (a ray
-against each pylon's circle and the wall; light falling on two photo-resistor banks behind
-blinders), which costs far less than MJX's ray casting.
+Collisions and pylon displacement come from MJX's contacts and positions. The whiskers,
+the rangefinders and the light sensors are computed from the simulated poses in plain jnp
+(each whisker geom's segment against each pylon's circle and the wall, see
+:func:`whisker_touch`; a ray against each pylon's circle and the wall; light falling on two
+photo-resistor banks behind blinders).
 """
 
 from __future__ import annotations
@@ -196,13 +197,13 @@ class WalkerEnv(PipelineEnv):
         part = roles["role"][jnp.where(first_is_obstacle, g2, g1)]
         obstacle = roles["obstacle"][jnp.where(first_is_obstacle, g1, g2)]
         touch = (contact.dist < 0.0) & (obstacle < n) & (g1 >= 0)
-        whiskers = jnp.stack([jnp.any(touch & (part == 1)), jnp.any(touch & (part == 2))])
         hits = jnp.zeros((n,), bool).at[jnp.where(touch & (part == 3), obstacle, n)].set(True, mode="drop")
+        pylons = jnp.asarray(self.scene.pylon_xy, jnp.float32) + data.qpos[self.scene.pylon_qpos]
+        whiskers = whisker_touch(self.scene, self.course, data, pylons)
         xy = data.qpos[0:2]
         quat = data.qpos[3:7]
         yaw = jnp.arctan2(2 * (quat[0] * quat[3] + quat[1] * quat[2]), 1 - 2 * (quat[2] ** 2 + quat[3] ** 2))
         upright = 1 - 2 * (quat[1] ** 2 + quat[2] ** 2)
-        pylons = jnp.asarray(self.scene.pylon_xy, jnp.float32) + data.qpos[self.scene.pylon_qpos]
         s, lateral, tangent = locate(self.course, xy)
         return WalkerInfo(
             phase=jnp.asarray(phase, jnp.float32),
@@ -256,6 +257,27 @@ def _light(lights: LightParams, xy, yaw):
     return jnp.stack([jnp.sum(jnp.where(left, strength, 0.0)), jnp.sum(jnp.where(right, strength, 0.0))]).astype(
         jnp.float32
     )
+
+
+def whisker_touch(scene: Scene, course: Course, data, pylons):
+    """bool [2] (left, right): each whisker geom, at its simulated pose, overlaps a pylon
+    (at its simulated position) or reaches the wall. A whisker is a capsule; in the plane it
+    touches a pylon when the distance from the pylon's axis to the whisker's segment is below
+    the sum of their radii (the pylons stand taller than the whiskers ride)."""
+    g = jnp.asarray(scene.whisker_geoms)
+    centre = data.geom_xpos[g]  # [2, 3]
+    axis = data.geom_xmat[g][:, :, 2]  # a capsule's axis is its local z
+    radius = jnp.asarray(scene.model.geom_size[scene.whisker_geoms, 0], jnp.float32)
+    half = jnp.asarray(scene.model.geom_size[scene.whisker_geoms, 1], jnp.float32)
+    a = (centre - half[:, None] * axis)[:, :2]
+    b = (centre + half[:, None] * axis)[:, :2]
+    ab = b - a  # [2, 2]
+    rel = pylons[None] - a[:, None]  # [2, n, 2]
+    t = jnp.clip(jnp.sum(rel * ab[:, None], -1) / jnp.maximum(jnp.sum(ab**2, -1)[:, None], 1e-12), 0.0, 1.0)
+    gap = jnp.linalg.norm(rel - t[..., None] * ab[:, None], axis=-1)  # [2, n]
+    on_pylon = jnp.any(gap < (course.pylon_radius + radius)[:, None], axis=1)
+    on_wall = jnp.maximum(a[:, 0], b[:, 0]) + radius >= course.wall_x
+    return on_pylon | on_wall
 
 
 def _contact_roles(scene: Scene) -> dict:

@@ -5,9 +5,12 @@ MJCF. Only what must touch can touch: every geom has contype = conaffinity = 0 a
 scene lists explicit pairs,
 
 - feet and torso with the floor (the walking itself);
-- the torso with each pylon and the wall (collisions: frictionless, ``condim`` 1);
-- each whisker with each pylon and the wall, with a gap so large the pair reports contacts
-  but never pushes (microswitch whiskers).
+- the torso with each pylon and the wall (collisions: frictionless, ``condim`` 1).
+
+The whiskers have no contact pairs: a contact pair with them pushed the pylons, in MuJoCo
+and in MJX alike, even with a large ``gap`` or a near-zero ``solimp`` (measured on this
+scene), and the thesis's whiskers are microswitches, not bumpers. Their touches are computed
+from the whisker geoms' simulated poses (:func:`ridax.worlds.walker.env.whisker_touch`).
 
 Pylons are planar: two damped slide joints (x, y) and no floor contact, so a push displaces
 them and they come to rest; they cannot tip over (tippable pylons made MJX ~8x slower).
@@ -28,7 +31,6 @@ from ridax.worlds.walker.course import Course
 FEET = ("foot_lf", "foot_lm", "foot_lr", "foot_rf", "foot_rm", "foot_rr")
 WHISKERS = ("whisker_left", "whisker_right")
 BODY = ("torso",)
-_NO_FORCE_GAP = "10"  # metres: far beyond any penetration, so whisker pairs never act
 
 
 def body_path() -> str:
@@ -93,8 +95,6 @@ def scene_xml(course: Course, body: str | None = None) -> str:
     for name in obstacles:
         for part in BODY:
             ET.SubElement(contact, "pair", geom1=part, geom2=name, condim="1")
-        for whisker in WHISKERS:
-            ET.SubElement(contact, "pair", geom1=whisker, geom2=name, condim="1", gap=_NO_FORCE_GAP)
     return ET.tostring(root, encoding="unicode")
 
 
