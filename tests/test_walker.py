@@ -247,7 +247,7 @@ def test_the_course_is_the_thesiss():
     np.testing.assert_allclose(widths[straight], 0.23, atol=1e-3)
     assert widths.max() <= 0.35 + 1e-3 and widths.max() > 0.30
     scene = load(course)
-    assert scene.model.npair == 7 + 48  # feet and torso on the floor; the torso on each obstacle
+    assert scene.model.npair == 7 + 3 * 48  # feet and torso on the floor; torso and legs' reach on each obstacle
 
 
 # -- bad input ----------------------------------------------------------------------------------

@@ -38,6 +38,10 @@
     <body name="torso" pos="0 0 0.05">
       <freejoint name="root"/>
       <geom name="torso" type="capsule" fromto="-0.065 0 0 0.065 0 0" size="0.035" mass="0.6" rgba="0.2 0.4 0.7 1"/>
+      <!-- The legs' reach on each side, for collisions with pylons and the wall (the legs
+           themselves do not collide): with them the body is 16 cm wide, as the thesis's. -->
+      <geom name="legs_left" type="capsule" fromto="-0.09 0.065 -0.02 0.06 0.065 -0.02" size="0.015" mass="0.001" rgba="0.3 0.3 0.3 0.15"/>
+      <geom name="legs_right" type="capsule" fromto="-0.09 -0.065 -0.02 0.06 -0.065 -0.02" size="0.015" mass="0.001" rgba="0.3 0.3 0.3 0.15"/>
       <geom name="whisker_left" class="whisker" fromto="0.09 0.015 0 0.12 0.08 0"/>
       <geom name="whisker_right" class="whisker" fromto="0.09 -0.015 0 0.12 -0.08 0"/>
       <site name="light_left" pos="0.09 0.02 0.03" zaxis="1 1 0"/>

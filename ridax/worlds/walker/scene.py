@@ -5,7 +5,9 @@ MJCF. Only what must touch can touch: every geom has contype = conaffinity = 0 a
 scene lists explicit pairs,
 
 - feet and torso with the floor (the walking itself);
-- the torso with each pylon and the wall (collisions: frictionless, ``condim`` 1).
+- the torso and the legs' reach on each side (``legs_left``, ``legs_right``: capsules along
+  the feet's line, so the body is 16 cm wide) with each pylon and the wall (collisions:
+  frictionless, ``condim`` 1).
 
 The whiskers have no contact pairs: a contact pair with them pushed the pylons, in MuJoCo
 and in MJX alike, even with a large ``gap`` or a near-zero ``solimp`` (measured on this
@@ -30,7 +32,7 @@ from ridax.worlds.walker.course import Course
 #: The body's geoms, by role, as the MJCF names them.
 FEET = ("foot_lf", "foot_lm", "foot_lr", "foot_rf", "foot_rm", "foot_rr")
 WHISKERS = ("whisker_left", "whisker_right")
-BODY = ("torso",)
+BODY = ("torso", "legs_left", "legs_right")
 
 
 def body_path() -> str:
