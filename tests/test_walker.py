@@ -299,7 +299,7 @@ def test_the_trial_command_writes_its_table_and_picture(tmp_path, capsys):
 
 
 # -- the RIDA driver ------------------------------------------------------------------------------
-def test_the_rida_driver_learns_under_the_ri_through_the_core(env):
+def test_the_rida_driver_runs_through_the_core_and_its_learning_changes_its_drive(env):
     """Its RRNN drives, the whisker RI overrides it near pylons, and learning changes what it
     does (the same seeds with the rates at 0 drive otherwise); equal seeds repeat exactly."""
     spec = TrialSpec(max_time=4.0, record_every=5, driver="rida")
