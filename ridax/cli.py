@@ -225,6 +225,15 @@ def _variant_configs(args):
     return configs
 
 
+#: What the task-0/1 table's vehicle names mean.
+_VEHICLES = {
+    "RIDA": "the RRNN DA with the collision RI",
+    "RI-only": "the collision RI over a DA that goes straight (task 0)",
+    "DA-only": "the RRNN DA alone, punished by its collisions",
+    "no-RI": "the vehicle without its RI",
+}
+
+
 def _summary(result, steps: int) -> dict:
     """The task-0/1 table's numbers over the seeds whose DA stayed finite (their count beside)."""
     from ridax.stats import mean_summary as stat
@@ -240,8 +249,8 @@ def _summary(result, steps: int) -> dict:
 
     return {
         "collisions_per_100": stat(per_100),
-        "first_third": stat(collisions[:, :third].sum(1)),
-        "last_third": stat(collisions[:, steps - third :].sum(1)),
+        "first_third_per_100": stat(collisions[:, :third].sum(1) * 100.0 / third),
+        "last_third_per_100": stat(collisions[:, steps - third :].sum(1) * 100.0 / third),
         "collisions_per_10_mean": np.asarray(result.collisions_per_bin)[finite].mean(0).round(3).tolist(),
         "nonfinite_seeds": int((~finite).sum()),
     }
@@ -503,7 +512,8 @@ def cmd_run(args) -> int:
     runs, summaries = [], {}
     loaded = f"; DAs from {args.load_da} ({reports.describe_history(loaded_history)})" if args.load_da else ""
     print(f"ridax run {args.task}: {args.seeds} seeds x {args.steps} steps, arena {configs[0][1].arena.name!r}{loaded}")
-    print(f"{'vehicle':<9} {'collisions/100 [95% CI]':<28} {'first third':<26} {'last third':<26} thesis/100")
+    print("collisions per 100 steps, mean over seeds [95% CI]")
+    print(f"{'vehicle':<9} {'whole run':<28} {'first third':<26} {'last third':<26} thesis (1 trial)")
     for label, config, thesis in configs:
         result = ridax.run(config, seeds=args.seeds, steps=args.steps, learner=learners.get(label))
         summary = _summary(result, args.steps)
@@ -511,11 +521,14 @@ def cmd_run(args) -> int:
         summaries[label] = summary
         runs.append((label, config, result))
         print(
-            f"{label:<9} {_fmt(summary['collisions_per_100']):<28} {_fmt(summary['first_third']):<26} "
-            f"{_fmt(summary['last_third']):<26} {thesis if thesis is not None else '-'}"
+            f"{label:<9} {_fmt(summary['collisions_per_100']):<28} {_fmt(summary['first_third_per_100']):<26} "
+            f"{_fmt(summary['last_third_per_100']):<26} {thesis if thesis is not None else '-'}"
         )
         if summary["nonfinite_seeds"]:
             print(f"{'':<9} ({summary['nonfinite_seeds']} of {args.seeds} seeds' DAs went non-finite and are left out)")
+    third = max(args.steps // 3, 1)
+    legend = [f"{label}: {_VEHICLES[label]}" for label, _, _ in runs if label in _VEHICLES]
+    print("; ".join(legend + [f"thirds: steps 1-{third} and {args.steps - third + 1}-{args.steps}"]) + ".")
     if args.save_da:
         from ridax import reports
 

@@ -143,3 +143,16 @@ def test_help_shows_percent_signs_once(capsys):
             main([command, "--help"])
         out = capsys.readouterr().out
         assert "95%" in out and "%%" not in out
+
+
+def test_the_task_table_states_its_units_names_its_vehicles_and_gives_the_thirds_as_rates(tmp_path, capsys):
+    out = tmp_path / "t1"
+    assert main(["run", "task1", "--seeds", "3", "--steps", "30", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "collisions per 100 steps" in printed
+    for name in ("RIDA", "RI-only", "DA-only"):
+        assert f"{name}: " in printed  # the legend defines each row's name
+    summary = json.loads((out / "summary.json").read_text())["variants"]["RIDA"]
+    collisions = np.load(out / "RIDA.npz")["collisions"]
+    np.testing.assert_allclose(summary["first_third_per_100"]["mean"], collisions[:, :10].sum(1).mean() * 10.0)
+    np.testing.assert_allclose(summary["last_third_per_100"]["mean"], collisions[:, 20:].sum(1).mean() * 10.0)
