@@ -6,6 +6,7 @@ touches pyplot or the global backend and never opens a window.
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -14,6 +15,10 @@ from ridax._io import atomic_write
 from ridax.stats import mean_ci
 
 __all__ = ["plot_learning_curves"]
+
+
+#: Characters per line of a plot's title before it wraps.
+TITLE_WIDTH = 64
 
 
 def plot_learning_curves(
@@ -44,9 +49,6 @@ def plot_learning_curves(
     Returns:
       ``pathlib.Path`` of the written PNG.
     """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
     if not isinstance(curves, dict) or not curves:
         raise ValueError("curves must be a non-empty dict of name -> [seeds, bins] arrays")
     if isinstance(bin_steps, bool) or not isinstance(bin_steps, (int, np.integer)) or bin_steps < 1:
@@ -66,6 +68,19 @@ def plot_learning_curves(
             raise ValueError(f"reference[{name!r}] must be a non-empty list of floats")
         refs[str(name)] = r
 
+    fig = _figure(data, refs, curves, xlabel, ylabel, bin_steps, title)
+
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write(out, lambda fh: fig.savefig(fh, format="png"))
+    return out
+
+
+def _figure(data, refs, curves, xlabel, ylabel, bin_steps, title):
+    """The learning-curve Figure (matplotlib's object API: no global pyplot state)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
     fig = Figure(figsize=(7.0, 4.2), dpi=120)
     FigureCanvasAgg(fig)
     ax = fig.add_subplot(1, 1, 1)
@@ -83,14 +98,10 @@ def plot_learning_curves(
         ax.plot(xs, r, color=colour, ls="--", marker="o", ms=3, lw=1.2, label=f"{name} (reference)")
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
-    if title:
-        ax.set_title(title)
+    if title:  # wrapped, so a long title is never cut off at the figure's edges
+        ax.set_title("\n".join(textwrap.wrap(title, TITLE_WIDTH)), fontsize="medium")
     ax.set_ylim(bottom=min(0.0, ax.get_ylim()[0]))
     ax.grid(True, alpha=0.3)
     ax.legend(frameon=False, fontsize="small")
     fig.tight_layout()
-
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write(out, lambda fh: fig.savefig(fh, format="png"))
-    return out
+    return fig

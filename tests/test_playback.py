@@ -477,3 +477,18 @@ def test_saved_files_get_the_usual_permissions(tmp_path):
         os.umask(old)
     assert g.stat().st_mode & 0o777 == 0o644
     assert p.stat().st_mode & 0o777 == 0o644
+
+
+def test_a_long_plot_title_wraps_inside_the_figure():
+    import numpy as np
+
+    from ridax import plots
+    from ridax.stats import mean_ci
+
+    title = "task 2, RIDA: light-RI activations and positive reinforcement (fig. 7-12), 1000 seeds"
+    curve = np.ones((3, 5))
+    fig = plots._figure({"a": mean_ci(curve)}, {}, {"a": curve}, "step", "per 10 steps", 10, title)
+    fig.canvas.draw()
+    box = fig.axes[0].title.get_window_extent(fig.canvas.get_renderer())
+    assert box.x0 >= 0 and box.x1 <= fig.bbox.width and box.y1 <= fig.bbox.height
+    assert "\n" in fig.axes[0].get_title()
