@@ -298,9 +298,17 @@ def _background(walls: np.ndarray, light, cell_px: int) -> Image.Image:
 
 
 def _draw_trail(d: ImageDraw.ImageDraw, rows, cols, upto: int, cell_px: int):
-    pts = [cell_center(int(rows[i]), int(cols[i]), cell_px) for i in range(upto + 1)]
-    if len(pts) >= 2:
-        d.line(pts, fill=TRAIL_COLOR, width=max(1, cell_px // 10))
+    """The path to pose ``upto``, broken where the vehicle jumped (a new leg's start) rather
+    than moved to a neighbouring cell, so no line runs through a wall."""
+    segment = []
+    for i in range(upto + 1):
+        if segment and max(abs(int(rows[i]) - int(rows[i - 1])), abs(int(cols[i]) - int(cols[i - 1]))) > 1:
+            if len(segment) >= 2:
+                d.line(segment, fill=TRAIL_COLOR, width=max(1, cell_px // 10))
+            segment = []
+        segment.append(cell_center(int(rows[i]), int(cols[i]), cell_px))
+    if len(segment) >= 2:
+        d.line(segment, fill=TRAIL_COLOR, width=max(1, cell_px // 10))
 
 
 def _draw_collisions(d: ImageDraw.ImageDraw, rows, cols, collided, upto: int, cell_px: int):

@@ -492,3 +492,20 @@ def test_a_long_plot_title_wraps_inside_the_figure():
     box = fig.axes[0].title.get_window_extent(fig.canvas.get_renderer())
     assert box.x0 >= 0 and box.x1 <= fig.bbox.width and box.y1 <= fig.bbox.height
     assert "\n" in fig.axes[0].get_title()
+
+
+def test_a_jump_to_the_next_legs_start_draws_no_line_through_the_wall():
+    import numpy as np
+
+    from ridax import playback
+
+    walls = np.zeros((5, 9), bool)
+    walls[0, :] = walls[-1, :] = walls[:, 0] = walls[:, -1] = True
+    walls[1:4, 4] = True  # a wall between the two legs
+    rows = np.array([2, 2, 2, 2, 2])  # leg 1: (2,1) -> (2,3); leg 2 starts at (2,5) -> (2,7)
+    cols = np.array([1, 2, 3, 5, 7 - 1])
+    img = np.asarray(playback.render_path(walls, rows, cols, np.zeros(5, int), cell_px=16).convert("RGB"))
+    wall_x, wall_y = playback.cell_center(2, 4, 16)
+    assert tuple(img[wall_y, wall_x]) != playback.TRAIL_COLOR  # the wall cell's centre: no trail across it
+    leg_x, leg_y = playback.cell_center(2, 2, 16)
+    assert tuple(img[leg_y, leg_x]) == playback.TRAIL_COLOR  # the legs themselves are drawn
