@@ -5,6 +5,8 @@ from __future__ import annotations
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from ridax import sensors
 from ridax.worlds.grid.arena import ACTIONS, N_HEADINGS
@@ -124,3 +126,63 @@ def test_whiskers_contact_iff_the_move_is_blocked(thesis_arena):
     touch = np.asarray(sensors.whiskers(blocked, r, c, h, a))
     turned = (h + np.array([-2, -1, 0, 1, 2])[a]) % N_HEADINGS
     np.testing.assert_array_equal(touch.any(0), thesis_arena.tables.blocked[r, c, turned])
+
+
+def _light_reference(walls, light, threshold=2.0, decay=2.0):
+    """The light table cell by cell, as first written (before it was vectorised)."""
+    from ridax.worlds.grid.arena import DELTAS
+    from ridax.worlds.grid.sensors import N_RING, RING_ANGLES, line_of_sight, photo_response
+
+    h, w = walls.shape
+    table = np.zeros((h, w, 8, N_RING), np.float32)
+    for r in range(h):
+        for c in range(w):
+            if walls[r, c] or not line_of_sight(walls, (r, c), light):
+                continue
+            dr, dc = light[0] - r, light[1] - c
+            distance = float(np.hypot(dr, dc))
+            response = float(photo_response(distance, threshold, decay))
+            for heading in range(8):
+                for k, angle in enumerate(RING_ANGLES):
+                    if distance == 0.0:
+                        table[r, c, heading, k] = response
+                        continue
+                    sr, sc = DELTAS[(heading + angle) % 8]
+                    if (sr * dr + sc * dc) / (np.hypot(sr, sc) * distance) >= np.cos(np.radians(22.5)) - 1e-9:
+                        table[r, c, heading, k] = response
+    return table
+
+
+def _distance_reference(walls):
+    from ridax.worlds.grid.arena import DELTAS
+
+    h, w = walls.shape
+    distance = np.zeros((h, w, 8), np.int32)
+    for r in range(h):
+        for c in range(w):
+            for k, (dr, dc) in enumerate(DELTAS):
+                steps, rr, cc = 0, r, c
+                while True:
+                    steps, rr, cc = steps + 1, rr + dr, cc + dc
+                    if not (0 <= rr < h and 0 <= cc < w) or walls[rr, cc]:
+                        break
+                distance[r, c, k] = steps
+    return distance
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.integers(4, 16), st.integers(4, 16), st.floats(0.05, 0.45))
+def test_vectorised_tables_equal_the_cell_by_cell_definition(seed, h, w, density):
+    from ridax.worlds.grid import arena as arena_lib
+    from ridax.worlds.grid.sensors import light_intensity
+
+    rng = np.random.default_rng(seed)
+    walls = rng.random((h, w)) < density
+    walls[0, :] = walls[-1, :] = walls[:, 0] = walls[:, -1] = True
+    walls[1, 1] = False
+    arena = arena_lib.from_ascii("\n".join("".join("#" if x else "." for x in row) for row in walls) + "\n")
+    np.testing.assert_array_equal(arena.tables.wall_distance, _distance_reference(walls))
+    np.testing.assert_array_equal(arena.tables.blocked, _distance_reference(walls) == 1)
+    free = np.argwhere(~walls)
+    light = tuple(int(v) for v in free[rng.integers(len(free))])
+    np.testing.assert_array_equal(light_intensity(walls, light), _light_reference(walls, light))

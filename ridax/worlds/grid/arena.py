@@ -192,19 +192,24 @@ class ArenaTables:
     def build(arena: Arena) -> "ArenaTables":
         h, w = arena.shape
         walls = arena.walls
-        blocked = np.zeros((h, w, N_HEADINGS), dtype=bool)
         distance = np.zeros((h, w, N_HEADINGS), dtype=np.int32)
-        for r in range(h):
-            for c in range(w):
-                for k, (dr, dc) in enumerate(DELTAS):
-                    steps, rr, cc = 0, r, c
-                    while True:
-                        steps += 1
-                        rr, cc = rr + dr, cc + dc
-                        if not (0 <= rr < h and 0 <= cc < w) or walls[rr, cc]:
-                            break
-                    distance[r, c, k] = steps
-                    blocked[r, c, k] = steps == 1
+        # Steps to the first wall or edge along each heading: 1 where the next cell is blocked,
+        # else 1 + the next cell's distance, swept against the heading one row (or column) at a time.
+        padded = np.ones((h + 2, w + 2), dtype=bool)
+        padded[1:-1, 1:-1] = walls
+        for k, (dr, dc) in enumerate(DELTAS):
+            d = np.zeros((h + 2, w + 2), dtype=np.int32)  # 0 on the frame: out of bounds
+            if dr != 0:
+                order = range(h, 0, -1) if dr > 0 else range(1, h + 1)
+                for r in order:
+                    nxt_blocked = padded[r + dr, 1 + dc : w + 1 + dc]
+                    d[r, 1:-1] = np.where(nxt_blocked, 1, 1 + d[r + dr, 1 + dc : w + 1 + dc])
+            else:
+                order = range(w, 0, -1) if dc > 0 else range(1, w + 1)
+                for c in order:
+                    d[1:-1, c] = np.where(padded[1:-1, c + dc], 1, 1 + d[1:-1, c + dc])
+            distance[:, :, k] = d[1:-1, 1:-1]
+        blocked = distance == 1
         return ArenaTables(blocked=blocked, wall_distance=distance)
 
 

@@ -109,23 +109,39 @@ def light_intensity(
     h, w = walls.shape
     table = np.zeros((h, w, N_HEADINGS, N_RING), np.float32)
     lr, lc = light
-    for r in range(h):
-        for c in range(w):
-            if walls[r, c] or not line_of_sight(walls, (r, c), light):
-                continue
-            dr, dc = lr - r, lc - c
-            distance = float(np.hypot(dr, dc))
-            response = float(photo_response(distance, threshold, decay))
-            for heading in range(N_HEADINGS):
-                for k, angle in enumerate(RING_ANGLES):
-                    if distance == 0.0:
-                        table[r, c, heading, k] = response
-                        continue
-                    sr, sc = DELTAS[(heading + angle) % N_HEADINGS]
-                    cos = (sr * dr + sc * dc) / (np.hypot(sr, sc) * distance)
-                    if cos >= np.cos(np.radians(22.5)) - 1e-9:
-                        table[r, c, heading, k] = response
+    rows, cols = np.nonzero(~walls)
+    seen = _lines_of_sight(walls, rows, cols, light)
+    rows, cols = rows[seen], cols[seen]
+    dr, dc = (lr - rows).astype(np.float64), (lc - cols).astype(np.float64)
+    distance = np.hypot(dr, dc)
+    response = photo_response(distance, threshold, decay)
+    # each sensor's direction (heading + its ring angle), and whether the light is within 22.5 deg
+    deltas = np.asarray(DELTAS, np.float64)
+    direction = deltas[(np.arange(N_HEADINGS)[:, None] + np.asarray(RING_ANGLES)[None, :]) % N_HEADINGS]  # [8, 5, 2]
+    sr, sc = direction[..., 0], direction[..., 1]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        cos = (sr[None] * dr[:, None, None] + sc[None] * dc[:, None, None]) / (
+            np.hypot(sr, sc)[None] * distance[:, None, None]
+        )
+    lit = (distance[:, None, None] == 0.0) | (cos >= np.cos(np.radians(22.5)) - 1e-9)
+    table[rows, cols] = np.where(lit, response[:, None, None], 0.0).astype(np.float32)
     return table
+
+
+def _lines_of_sight(walls: np.ndarray, rows: np.ndarray, cols: np.ndarray, light: tuple[int, int]) -> np.ndarray:
+    """bool [n]: :func:`line_of_sight` from each cell (rows[i], cols[i]) to ``light``, the
+    cells grouped by their number of samples so each group is one array operation."""
+    lr, lc = light
+    samples = 4 * np.maximum(np.abs(lr - rows), np.abs(lc - cols)) + 1
+    seen = np.zeros(len(rows), bool)
+    for n in np.unique(samples):
+        group = np.flatnonzero(samples == n)
+        s = np.linspace(0.0, 1.0, int(n))[None, :]
+        r0, c0 = rows[group, None].astype(np.float64), cols[group, None].astype(np.float64)
+        rr = np.rint(r0 + s * (lr - r0)).astype(np.int64)
+        cc = np.rint(c0 + s * (lc - c0)).astype(np.int64)
+        seen[group] = ~walls[rr, cc].any(axis=1)
+    return seen
 
 
 def light_levels(
