@@ -46,3 +46,11 @@ def machine() -> dict:
         xla_flags=os.environ.get("XLA_FLAGS", ""),
         memory_gib=round(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 2**30, 1),
     )
+
+
+def force_host_devices(n: int | None) -> None:
+    """Ask XLA for ``n`` CPU devices (``--xla_force_host_platform_device_count``); must run
+    before jax is first imported. None: leave the flags as they are."""
+    if n is not None:
+        flags = os.environ.get("XLA_FLAGS", "") + f" --xla_force_host_platform_device_count={n}"
+        os.environ["XLA_FLAGS"] = flags.strip()

@@ -30,7 +30,7 @@ import sys
 import time
 from pathlib import Path
 
-from _machine import loadavg, machine  # benchmarks/_machine.py: this script's own folder
+from _machine import force_host_devices, loadavg, machine  # benchmarks/_machine.py: this script's own folder
 
 HERE = Path(__file__).resolve().parent
 FULL_SIZES = (1, 64, 1024, 4096, 16384, 65536)
@@ -73,10 +73,7 @@ def parse_args(argv=None):
 
 
 ARGS = parse_args()
-if ARGS.devices is not None:  # must precede the first jax import
-    os.environ["XLA_FLAGS"] = (
-        os.environ.get("XLA_FLAGS", "") + f" --xla_force_host_platform_device_count={ARGS.devices}"
-    ).strip()
+force_host_devices(ARGS.devices)  # must precede the first jax import
 
 import jax  # noqa: E402
 import numpy as np  # noqa: E402

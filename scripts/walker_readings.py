@@ -26,6 +26,7 @@ from ridax import engine
 from ridax.stats import format_ci, mean_summary
 from ridax.worlds.walker import drivers
 from ridax.worlds.walker.env import WalkerEnv
+from ridax.worlds.walker.experiment import run_batches
 from ridax.worlds.walker.trial import TrialSpec, default_params, make_trial
 
 READINGS = [
@@ -59,18 +60,9 @@ def main() -> None:
                 p = p.replace(whiskers=p.whiskers.replace(sustain=jnp.float32(sustain), backup=jnp.float32(backup)))
                 items.append((args.first_seed + d * args.seeds + j, p))
     started = time.time()
-    parts = []
-    for start in range(0, len(items), args.chunk):
-        chunk = items[start : start + args.chunk]
-        chunk = chunk + [chunk[-1]] * (args.chunk - len(chunk))
-        seeds = jnp.asarray([s for s, _ in chunk], jnp.uint32)
-        batch = jax.tree.map(lambda *a: jnp.stack(a), *[p for _, p in chunk])
-        result = jax.device_get(trial(seeds, batch))
-        n = min(args.chunk, len(items) - start)
-        parts.append(
-            {k: np.asarray(getattr(result, k))[:n] for k in ("collisions", "sensor_contacts", "time_s", "finished")}
-        )
-    data = {k: np.concatenate([q[k] for q in parts]).reshape(len(READINGS), -1) for k in parts[0]}
+    out = run_batches(trial, [s for s, _ in items], [p for _, p in items], args.chunk)
+    keys = ("collisions", "sensor_contacts", "time_s", "finished")
+    data = {k: out[k].reshape(len(READINGS), -1) for k in keys}
     report = {"seeds_per_driver": args.seeds, "drivers": names, "max_time_s": args.max_time, "readings": []}
     header = ("collisions", "whisker touches", "time s")
     print(f"{'wiring':<9}{'sustain s':>10}{'backup':>8}" + "".join(f"{h:>24}" for h in header) + f"{'finished':>10}")

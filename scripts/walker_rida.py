@@ -26,6 +26,7 @@ from ridax import engine
 from ridax.stats import format_ci, mean_summary
 from ridax.worlds.walker import drivers
 from ridax.worlds.walker.env import WalkerEnv
+from ridax.worlds.walker.experiment import run_batches
 from ridax.worlds.walker.trial import TrialSpec, default_params, make_trial
 
 
@@ -55,14 +56,7 @@ def main() -> None:
         )
         out = {}
         for name, p in (("learning", learning), ("frozen", frozen)):
-            parts = []
-            for start in range(0, len(seeds), args.chunk):
-                chunk = seeds[start : start + args.chunk]
-                pad = np.concatenate([chunk, np.repeat(chunk[-1:], args.chunk - len(chunk))])
-                batch = jax.tree.map(lambda a: jnp.broadcast_to(a, (args.chunk, *jnp.shape(a))), p)
-                result = jax.device_get(trial(jnp.asarray(pad), batch))
-                parts.append({k: np.asarray(v)[: len(chunk)] for k, v in vars(result).items()})
-            out[name] = {k: np.concatenate([q[k] for q in parts]) for k in parts[0]}
+            out[name] = run_batches(trial, seeds.tolist(), [p] * len(seeds), args.chunk)
         rows = {}
         for name, r in out.items():
             touched = (r["events"] & 1) > 0

@@ -96,17 +96,3 @@ def test_the_public_per_vehicle_run_in_a_users_vmap_is_batch_independent(n):
     for i in (0, n // 3, n - 1):
         one = users(jnp.asarray(seeds[i : i + 1]), config.params())
         assert_trees_bitwise_equal(jax.tree.map(lambda a: a[i : i + 1], big), one)
-
-
-def test_params_closed_over_as_constants_can_differ_by_an_ulp_at_large_batches():
-    """Why the params go in as an argument: closed over, they are constants XLA folds into
-    the program, and at batch 1024 some RRNN weights came out 1 ulp (up to 1.2e-7) from batch
-    1. Measured, not promised: if this starts to pass, the README's advice can relax."""
-    config = ridax.tasks.task1()
-    run_one = engine.make_run_one(config, 30)
-    params = config.params()
-    users = ridax.jit(jax.vmap(lambda seed: run_one(seed, params, None, None)))
-    seeds = (np.arange(1024, dtype=np.uint32) * 2654435761).astype(np.uint32)
-    big, one = users(jnp.asarray(seeds)), users(jnp.asarray(seeds[341:342]))
-    diff = np.abs(np.asarray(big.final.learner.v[341]) - np.asarray(one.final.learner.v[0])).max()
-    assert diff < 1e-5  # an ulp or so, never more

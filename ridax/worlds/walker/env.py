@@ -194,10 +194,10 @@ class WalkerEnv(PipelineEnv):
         n = len(self.scene.obstacle_geoms)
         g1, g2 = contact.geom1, contact.geom2
         first_is_obstacle = roles["obstacle"][g1] < n
-        part = roles["role"][jnp.where(first_is_obstacle, g2, g1)]
+        is_body = roles["body"][jnp.where(first_is_obstacle, g2, g1)]
         obstacle = roles["obstacle"][jnp.where(first_is_obstacle, g1, g2)]
         touch = (contact.dist < 0.0) & (obstacle < n) & (g1 >= 0)
-        hits = jnp.zeros((n,), bool).at[jnp.where(touch & (part == 3), obstacle, n)].set(True, mode="drop")
+        hits = jnp.zeros((n,), bool).at[jnp.where(touch & is_body, obstacle, n)].set(True, mode="drop")
         pylons = jnp.asarray(self.scene.pylon_xy, jnp.float32) + data.qpos[self.scene.pylon_qpos]
         whiskers = whisker_touch(self.scene, self.course, data, pylons)
         xy = data.qpos[0:2]
@@ -281,14 +281,13 @@ def whisker_touch(scene: Scene, course: Course, data, pylons):
 
 
 def _contact_roles(scene: Scene) -> dict:
-    """Lookup tables by geom id (the last entry for id -1, an unused contact slot): each
-    geom's role (0 other, 1 left whisker, 2 right whisker, 3 a body part) and obstacle
-    index (n_obstacles for none). MJX picks the closest candidate pairs each step, so the
-    geoms of a contact slot change; roles are looked up per step."""
+    """Lookup tables by geom id (the last entry for id -1, an unused contact slot): whether
+    a geom is a body part that counts collisions, and its obstacle index (n_obstacles for
+    none). MJX picks the closest candidate pairs each step, so the geoms of a contact slot
+    change; they are looked up per step."""
     n_geom = scene.model.ngeom
-    role = np.zeros(n_geom + 1, np.int32)
-    role[scene.whisker_geoms[0]], role[scene.whisker_geoms[1]] = 1, 2
-    role[scene.body_geoms] = 3
+    body = np.zeros(n_geom + 1, bool)
+    body[scene.body_geoms] = True
     obstacle = np.full(n_geom + 1, len(scene.obstacle_geoms), np.int32)
     obstacle[scene.obstacle_geoms] = np.arange(len(scene.obstacle_geoms))
-    return {"role": jnp.asarray(role), "obstacle": jnp.asarray(obstacle)}
+    return {"body": jnp.asarray(body), "obstacle": jnp.asarray(obstacle)}

@@ -87,27 +87,11 @@ def run_trials(
                 profile = drivers_lib.PROFILES.get(name, drivers_lib.PROFILES["steady"])  # unused by "rida"
                 params.append(default_params(env, profile, s, readings=readings))
                 seed_values.append(first_seed + d * n_seeds + j)
-    total = len(params)
-    chunk = int(math.ceil(min(chunk, total) / len(devs)) * len(devs))
     trial = engine.jit(jax.vmap(make_trial(env, spec)))
-    outputs = []
-    bar = _progress(total, progress)
-    for start in range(0, total, chunk):
-        idx = list(range(start, min(start + chunk, total)))
-        idx += [idx[-1]] * (chunk - len(idx))  # a full chunk: one compile
-        batch = jax.tree.map(lambda *a: jnp.stack(a), *[params[i] for i in idx])
-        seeds_arr = np.asarray([seed_values[i] for i in idx], np.uint32)
-        batch, seeds_arr = devices_lib.shard_seeds((batch, seeds_arr), devs)
-        result = jax.device_get(trial(seeds_arr, batch))
-        n_real = min(chunk, total - start)
-        outputs.append({k: np.asarray(v)[:n_real] for k, v in vars(result).items()})
-        if bar is not None:
-            bar.update(n_real)
-    if bar is not None:
-        bar.close()
+    outputs = run_batches(trial, seed_values, params, chunk, devs, progress)
     shape = (len(strategies), n_drivers, n_seeds)
     fields = _FIELDS + (("path", "events", "displacement") if keep_paths else ())
-    out = {k: np.concatenate([o[k] for o in outputs]).reshape(shape + outputs[0][k].shape[1:]) for k in fields}
+    out = {k: outputs[k].reshape(shape + outputs[k].shape[1:]) for k in fields}
     out["strategies"], out["drivers"] = np.asarray(strategies), np.asarray(names)
     out["seeds"] = np.asarray(seed_values[: n_drivers * n_seeds]).reshape(n_drivers, n_seeds)
     out["dt"] = np.float32(env.control_dt)
@@ -116,6 +100,32 @@ def run_trials(
     out["sustain_s"] = np.asarray([readings.sustain(s) for s in strategies], np.float32)
     out["backup"] = np.float32(readings.backup)
     return out
+
+
+def run_batches(trial, seeds, params, chunk: int = 16, devices=None, progress: bool = False) -> dict:
+    """Run ``trial`` (a jitted, vmapped :func:`make_trial`) over ``seeds[i], params[i]`` in
+    full chunks of ``chunk`` walkers (rounded up to a multiple of the devices; the last chunk
+    padded by repeating its last walker, so the program compiles once), sharded over
+    ``devices``. Returns {TrialResult field: numpy array [len(seeds), ...]}."""
+    devs = devices_lib.resolve(devices)
+    total = len(params)
+    chunk = int(math.ceil(min(chunk, total) / len(devs)) * len(devs))
+    outputs = []
+    bar = _progress(total, progress)
+    for start in range(0, total, chunk):
+        idx = list(range(start, min(start + chunk, total)))
+        idx += [idx[-1]] * (chunk - len(idx))
+        batch = jax.tree.map(lambda *a: jnp.stack(a), *[params[i] for i in idx])
+        seeds_arr = np.asarray([seeds[i] for i in idx], np.uint32)
+        batch, seeds_arr = devices_lib.shard_seeds((batch, seeds_arr), devs)
+        result = jax.device_get(trial(seeds_arr, batch))
+        n_real = min(chunk, total - start)
+        outputs.append({k: np.asarray(v)[:n_real] for k, v in vars(result).items()})
+        if bar is not None:
+            bar.update(n_real)
+    if bar is not None:
+        bar.close()
+    return {k: np.concatenate([o[k] for o in outputs]) for k in outputs[0]}
 
 
 def _progress(total: int, enabled: bool):
