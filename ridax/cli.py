@@ -236,7 +236,10 @@ _VEHICLES = {
 
 def _summary(result, steps: int) -> dict:
     """The task-0/1 table's numbers over the seeds whose DA stayed finite (their count beside)."""
-    from ridax.stats import mean_summary as stat
+    from ridax.stats import mean_summary
+
+    def stat(x):
+        return mean_summary(x, lower=0.0)
 
     finite = np.asarray(result.finite)
     if finite.sum() < 2:
@@ -259,7 +262,7 @@ def _summary(result, steps: int) -> dict:
 def _fmt(stat: dict) -> str:
     from ridax.stats import format_ci
 
-    return format_ci(stat["mean"], stat["ci95"], 2, width=6)
+    return format_ci(stat["mean"], stat["ci95"], 2, width=6, n=stat.get("n"))
 
 
 def _write_outputs(out: Path, args, runs, summaries):

@@ -12,16 +12,18 @@ import jax
 import numpy as np
 
 from ridax import checkpoint, engine, tasks
-from ridax.stats import bootstrap_ci, format_ci, mean_summary
+from ridax.stats import bootstrap_ci, censored_summary, format_ci, format_quantiles, mean_summary
 
 LIGHT_TASKS = ("task2", "task3", "task4")
 
 
-_stat = mean_summary
+def _stat(x) -> dict:
+    """Mean [95 % CI] over seeds of a count, rate or time (never below 0, never zero-width)."""
+    return mean_summary(x, lower=0.0)
 
 
 def _fmt(stat: dict, digits: int = 1) -> str:
-    return format_ci(stat["mean"], stat["ci95"], digits, width=7)
+    return format_ci(stat["mean"], stat["ci95"], digits, width=7, n=stat.get("n"))
 
 
 def _static_learner_config(learner) -> dict:
@@ -147,8 +149,10 @@ def task2_report(seeds, arena, load=None, leg_steps=tasks.LEG_STEPS, jog="nudge"
     raw = {name: _run(cfg, seeds, steps, load(cfg) if load else None, progress, name) for name, cfg in vehicles.items()}
     results, nonfinite, health = finite_seeds(raw)
     lines = [
-        f"Table 7-1: steps to find the light (cap {leg_steps}), collisions, collisions per step; "
-        f"mean [95% CI] over the {len(seeds)} seeds whose leg ended within {steps} steps (thesis in parentheses)"
+        f"Table 7-1: steps to find the light, median [quartiles] over the seeds whose leg ended "
+        f"(a leg that does not find the light stops at {leg_steps} steps, so its steps are only a "
+        f">{leg_steps}: never averaged), the share that found it [95% CI], the share at least as quick "
+        f"as the thesis's one trial, and collisions per step, mean [95% CI] (thesis in parentheses)"
     ]
     summary = {"legs": [list(s) for s in tasks.TABLE_7_1_STARTS], "jog": jog, "leg_steps": leg_steps, "steps": steps}
     for name, result in results.items():
@@ -171,20 +175,21 @@ def task2_report(seeds, arena, load=None, leg_steps=tasks.LEG_STEPS, jog="nudge"
                 rows.append(row)
                 lines.append(f"  {str(start):<11} not reached within {steps} steps")
                 continue
-            leg_taken, leg_hits = taken[ended, leg], hits[ended, leg]
+            leg_taken, leg_hits, leg_found = taken[ended, leg], hits[ended, leg], found[ended, leg]
             row.update(
-                steps=_stat(leg_taken),
+                steps=censored_summary(leg_taken, leg_found, leg_steps, thesis=thesis_steps),
                 collisions=_stat(leg_hits),
                 collisions_per_step=_stat(leg_hits / np.maximum(leg_taken, 1)),
-                found=float(found[ended, leg].mean()),
             )
             rows.append(row)
-            partial = "" if ended.all() else f"  ({row['seeds_ended']} seeds)"
+            found_share, as_good = row["steps"]["observed"], row["steps"]["as_good_as_thesis"]
             lines.append(
-                f"  {str(start):<11} steps {_fmt(row['steps'])} ({thesis_steps:>3})  collisions "
-                f"{_fmt(row['collisions'])} ({thesis_collisions:>2})  per step "
-                f"{_fmt(row['collisions_per_step'], 3)} ({row['thesis_collisions_per_step']:.2f})  "
-                f"found {row['found']:.0%}{partial}"
+                f"  {str(start):<11} steps {format_quantiles(row['steps']):>17} ({thesis_steps:>3})  found "
+                f"{found_share['share']:4.0%} [{found_share['ci95'][0]:.0%}, {found_share['ci95'][1]:.0%}]  "
+                f"as quick as the thesis {as_good['share']:4.0%}  per step "
+                f"{format_ci(row['collisions_per_step']['mean'], row['collisions_per_step']['ci95'], 3)} "
+                f"({row['thesis_collisions_per_step']:.2f})  "
+                f"over {row['seeds_ended']} seeds"
             )
         summary[name] = rows
     rida = results["RIDA"]

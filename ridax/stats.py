@@ -42,6 +42,11 @@ import scipy.stats
 __all__ = [
     "SEEDS_UNREACHABLE",
     "mean_ci",
+    "mean_summary",
+    "format_ci",
+    "proportion_summary",
+    "censored_summary",
+    "format_quantiles",
     "iqm",
     "bootstrap_ci",
     "probability_of_improvement",
@@ -138,25 +143,94 @@ def _percentile_interval(samples: np.ndarray, confidence: float) -> tuple[float,
 # --------------------------------------------------------------------------
 # point estimates and intervals
 # --------------------------------------------------------------------------
-def mean_summary(x) -> dict:
-    """{"mean": float, "ci95": [lo, hi]}: the mean over seeds of 1-D ``x`` with its Student-t
-    95 % interval (:func:`mean_ci`), as JSON-able numbers."""
-    mean, lo, hi = mean_ci(np.asarray(x, np.float64))
-    return {"mean": float(mean), "ci95": [float(lo), float(hi)]}
+def mean_summary(x, lower: float | None = None) -> dict:
+    """{"mean", "ci95", "n"}: the mean over seeds of 1-D ``x`` with its Student-t 95 %
+    interval (:func:`mean_ci`), as JSON-able numbers. ``lower``: the measure's least possible
+    value (0 for counts, rates and times): the interval is cut there, so it is never negative.
+    Where every seed gave the same value the interval would have zero width: ``ci95`` is then
+    None and ``all_equal`` True, and :func:`format_ci` writes "x (all n equal)"."""
+    arr = np.asarray(x, np.float64)
+    mean, lo, hi = mean_ci(arr)
+    out = {"mean": float(mean), "ci95": [float(lo), float(hi)], "n": int(arr.size)}
+    if arr.size and np.ptp(arr) == 0:
+        out.update(ci95=None, all_equal=True)
+    elif lower is not None:
+        out["ci95"][0] = max(out["ci95"][0], float(lower))
+    return out
 
 
-def format_ci(point, ci, digits: int = 2, width: int = 0) -> str:
+def format_ci(point, ci, digits: int = 2, width: int = 0, n: int | None = None) -> str:
     """``point [lo, hi]`` with ``digits`` decimals, each number right-aligned to ``width``;
-    "-" for a missing number, "inf"/"nan" as such. The one formatter of every table."""
+    "-" for a missing number, "inf"/"nan" as such; ``ci=None`` (every seed the same,
+    :func:`mean_summary`): ``point (all n equal)``. The one formatter of every table."""
+
+    def number(x, w=width):
+        if x is None:
+            return "-".rjust(w)
+        if isinstance(x, float) and not math.isfinite(x):
+            return str(x).rjust(w)
+        return f"{x:{w}.{digits}f}"
+
+    if ci is None and point is not None:
+        return f"{number(point)} {'(all ' + str(n) + ' equal)' if n else '(all equal)'}"
+    return f"{number(point)} [{number(ci[0])}, {number(ci[1])}]"
+
+
+def proportion_summary(successes, confidence: float = 0.95) -> dict:
+    """{"share", "ci95", "n", "k"}: the share of True in 1-D bool ``successes`` with its Wilson
+    score interval (never zero-width, never outside [0, 1], even at 0 or n of n)."""
+    arr = np.asarray(successes, bool).reshape(-1)
+    if arr.size == 0:
+        raise ValueError("successes must not be empty")
+    k, n = int(arr.sum()), int(arr.size)
+    ci = scipy.stats.binomtest(k, n).proportion_ci(_check_confidence(confidence), method="wilson")
+    return {"share": k / n, "ci95": [float(ci.low), float(ci.high)], "n": n, "k": k}
+
+
+def censored_summary(values, observed, cap: float, thesis: float | None = None) -> dict:
+    """Quantiles of a measure capped at ``cap`` (steps to find the light, where a leg that
+    did not find it stopped at the cap): never a mean, since the capped values are only lower
+    bounds.
+
+    values: [n] the measure; observed: bool [n], the event happened (False: censored at
+    ``cap``). Returns {"n", "observed": :func:`proportion_summary`, "median", "q25", "q75"}, a
+    quantile being None where more than that share of seeds were censored (it lies beyond the
+    cap; tables write ">cap"), and with ``thesis`` (a single trial's value) "as_good_as_thesis":
+    the share of seeds whose event happened within ``thesis``, i.e. how likely one trial as good
+    as the thesis's is.
+    """
+    values = np.asarray(values, np.float64).reshape(-1)
+    observed = np.asarray(observed, bool).reshape(-1)
+    if values.shape != observed.shape or values.size == 0:
+        raise ValueError(f"values {values.shape} and observed {observed.shape}: expected the same non-empty shape")
+    ranked = np.sort(np.where(observed, values, np.inf))
+
+    def quantile(q):
+        # the lower empirical quantile (an observed value, no interpolation into the censored)
+        v = ranked[max(int(math.ceil(q * ranked.size)) - 1, 0)]
+        return float(v) if np.isfinite(v) else None
+
+    out = {
+        "n": int(values.size),
+        "cap": float(cap),
+        "observed": proportion_summary(observed),
+        "median": quantile(0.5),
+        "q25": quantile(0.25),
+        "q75": quantile(0.75),
+    }
+    if thesis is not None:
+        out["thesis"] = float(thesis)
+        out["as_good_as_thesis"] = proportion_summary(observed & (values <= thesis))
+    return out
+
+
+def format_quantiles(summary: dict, digits: int = 0) -> str:
+    """``median [q25, q75]`` of :func:`censored_summary`, ">cap" for a quantile beyond the cap."""
 
     def number(x):
-        if x is None:
-            return "-".rjust(width)
-        if isinstance(x, float) and not math.isfinite(x):
-            return str(x).rjust(width)
-        return f"{x:{width}.{digits}f}"
+        return f">{summary['cap']:.{digits}f}" if x is None else f"{x:.{digits}f}"
 
-    return f"{number(point)} [{number(ci[0])}, {number(ci[1])}]"
+    return f"{number(summary['median'])} [{number(summary['q25'])}, {number(summary['q75'])}]"
 
 
 def mean_ci(x, confidence: float = 0.95, axis: int | None = 0):

@@ -515,3 +515,48 @@ def test_a_ratio_of_means_with_a_zero_denominator_is_infinite_not_huge():
     assert _ratio_of_means(np.array([[1.0, 2.0], [3.0, 2.0]])) == 1.0
     point, lo, hi = S.bootstrap_ci(np.array([[1, 0], [1, 0], [1, 0], [1, 1.0]]), statistic=_ratio_of_means, reps=500)
     assert point == 4.0 and np.isfinite(lo) and hi == np.inf
+
+
+# --- summaries that never mislead: no zero-width or negative intervals, no means of capped values
+
+
+def test_mean_summary_of_identical_seeds_has_no_zero_width_interval():
+    s = S.mean_summary([3.0] * 8)
+    assert s["ci95"] is None and s["all_equal"] and s["n"] == 8
+    assert S.format_ci(s["mean"], s["ci95"], 1, n=s["n"]) == "3.0 (all 8 equal)"
+
+
+def test_mean_summary_of_a_count_never_dips_below_zero():
+    s = S.mean_summary([0, 0, 0, 0, 0, 0, 0, 1], lower=0.0)
+    assert s["ci95"][0] == 0.0 < s["mean"] < s["ci95"][1]
+    assert S.mean_summary([0, 0, 0, 0, 0, 0, 0, 1])["ci95"][0] < 0  # the plain t interval would
+
+
+@given(k=st.integers(0, 40), extra=st.integers(0, 40))
+def test_proportion_interval_is_inside_0_1_with_width(k, extra):
+    n = k + extra
+    if n == 0:
+        return
+    s = S.proportion_summary([True] * k + [False] * extra)
+    lo, hi = s["ci95"]
+    assert 0.0 <= lo <= s["share"] <= hi <= 1.0 and hi - lo > 0
+
+
+@given(
+    data=st.lists(st.tuples(st.integers(1, 400), st.booleans()), min_size=1, max_size=60),
+    thesis=st.integers(1, 400),
+)
+def test_censored_quantiles_are_observed_values_or_beyond_the_cap(data, thesis):
+    values = np.array([v if found else 400 for v, found in data])
+    found = np.array([f for _, f in data])
+    s = S.censored_summary(values, found, 400, thesis=thesis)
+    censored = 1 - found.mean()
+    for q, key in ((0.25, "q25"), (0.5, "median"), (0.75, "q75")):
+        # a quantile lies beyond the cap exactly when more than 1 - q of the seeds were censored
+        assert (s[key] is None) == (int(np.ceil(q * len(values))) > found.sum())
+        if s[key] is not None:
+            assert s[key] in set(values[found].tolist())
+    assert s["observed"]["share"] == pytest.approx(1 - censored)
+    assert s["as_good_as_thesis"]["k"] == int((found & (values <= thesis)).sum())
+    assert "mean" not in s
+    assert S.format_quantiles(s).count(">400") == sum(s[k] is None for k in ("q25", "median", "q75"))

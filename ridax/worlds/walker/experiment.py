@@ -145,12 +145,12 @@ def table(results: dict) -> dict:
         sustain = float(results["sustain_s"][i]) if "sustain_s" in results else STRATEGIES[s][1]
         row = {"name": NAMES[s], "wiring": STRATEGIES[s][0], "sustain_s": sustain}
         for m in METRICS:
-            row[m] = mean_summary(results[m][i].reshape(-1).astype(np.float64))
+            row[m] = mean_summary(results[m][i].reshape(-1).astype(np.float64), lower=0.0)
             thesis = THESIS[s][m]
             row[m]["thesis"] = list(thesis) if thesis is not None else None
             row[m]["thesis_mean"] = float(np.mean(thesis)) if thesis is not None else None
         if "displacement" in results:  # pylons pushed more than 1 cm from where they stood
-            row["pylons_displaced"] = mean_summary((results["displacement"][i] > 0.01).sum(-1).reshape(-1))
+            row["pylons_displaced"] = mean_summary((results["displacement"][i] > 0.01).sum(-1).reshape(-1), lower=0.0)
         row["finished"] = float(results["finished"][i].mean())
         row["fell"] = float(results["fell"][i].mean())
         row["n"] = int(results["collisions"][i].size)
