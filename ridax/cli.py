@@ -581,15 +581,15 @@ def cmd_compare(args) -> int:
         source = "runs"
     report = compare_lib.compare_variants(
         variants,
-        out_dir=out,
         bin_steps=bin_steps,
         window_bins=args.window_bins,
         reps=args.reps,
         seed=args.seed,
         baseline=args.baseline,
     )
-    print(compare_lib.format_table(report))
+    print(compare_lib.format_table(report), flush=True)  # shown before writing, so never lost
     if out is not None:
+        compare_lib.write_or_keep(report, variants, out)
         print(f"wrote {out}/report.md, results.csv, results.json and learning_curves.png ({source})")
     return 0
 
@@ -738,6 +738,11 @@ def main(argv=None) -> int:
         )
         return 2
     except OSError as error:  # a full disk, a folder removed under us: nothing half-written is left
+        from ridax.compare import ResultsKept
+
+        if isinstance(error, ResultsKept):
+            print(f"ridax {args.command}: error: {error.strerror}", file=sys.stderr)
+            return 2
         where = f" ({error.filename})" if error.filename else ""
         print(f"ridax {args.command}: error: {error.strerror or error}{where}; no output was written", file=sys.stderr)
         return 2

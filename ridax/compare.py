@@ -41,6 +41,8 @@ __all__ = [
     "compare_variants",
     "format_table",
     "write_outputs",
+    "write_or_keep",
+    "ResultsKept",
     "variants_from_run",
     "variants_from_sweeps",
     "sweeps_bin_steps",
@@ -299,8 +301,39 @@ def compare_variants(
     report = _jsonable(report)
 
     if out_dir is not None:
-        write_outputs(report, data, out_dir)
+        write_or_keep(report, data, out_dir)
     return report
+
+
+class ResultsKept(OSError):
+    """Writing a comparison's outputs failed after every number was computed. The report is
+    not lost: it is ``.report``, and its JSON was saved to ``.kept`` (a file in the system's
+    temporary folder), which the message names."""
+
+    def __init__(self, error: OSError, out_dir, report: dict, kept: Path | None):
+        reason = error.strerror or str(error)
+        where = f" ({error.filename})" if error.filename else f" ({out_dir})"
+        saved = f"; the computed results are kept in {kept}" if kept else "; the results could not be kept either"
+        super().__init__(error.errno, f"writing {out_dir} failed: {reason}{where}{saved}")
+        self.report, self.kept = report, kept
+
+
+def write_or_keep(report: dict, variants: dict, out_dir) -> list[Path]:
+    """:func:`write_outputs`; where the disk refuses (full, removed, read-only), the computed
+    report's JSON goes to a fresh temporary file instead and :class:`ResultsKept` is raised."""
+    try:
+        return write_outputs(report, variants, out_dir)
+    except OSError as error:
+        import tempfile
+
+        try:
+            fd, name = tempfile.mkstemp(prefix="ridax-compare-", suffix=".json")
+            with open(fd, "w", encoding="utf-8") as f:
+                f.write(json.dumps(_strict(report), indent=2, allow_nan=False) + "\n")
+            kept = Path(name)
+        except OSError:
+            kept = None
+        raise ResultsKept(error, out_dir, report, kept) from error
 
 
 # ---------------------------------------------------------------------------- output
@@ -489,7 +522,8 @@ def _csv(report: dict) -> str:
 
 def write_outputs(report: dict, variants: dict, out_dir) -> list[Path]:
     """Write ``report.md``, ``results.csv``, ``results.json`` and ``learning_curves.png`` to
-    ``out_dir`` (created), each atomically; every text is rendered before the first write."""
+    ``out_dir`` (created): every text is rendered before the first write, and the files are
+    staged and moved in together, so a failure leaves ``out_dir`` as it was."""
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise ValueError(f"out_dir: {out} exists and is not a directory")
@@ -499,21 +533,20 @@ def write_outputs(report: dict, variants: dict, out_dir) -> list[Path]:
         "results.json": json.dumps(_strict(report), indent=2, allow_nan=False) + "\n",
     }
     st = report["settings"]
-    out.mkdir(parents=True, exist_ok=True)
+    from ridax._io import staged_directory
     from ridax.plots import plot_learning_curves
 
-    paths = [
+    with staged_directory(out) as stage:  # all four files appear together, or none does
         plot_learning_curves(
             {k: np.asarray(v) for k, v in variants.items()},
-            out / "learning_curves.png",
+            stage / "learning_curves.png",
             ylabel=f"collisions per {st['bin_steps']} steps",
             bin_steps=st["bin_steps"],
             title=f"collisions per {st['bin_steps']} steps, mean and 95% CI",
         )
-    ]
-    for name in ("results.csv", "results.json", "report.md"):
-        paths.append(atomic_write(out / name, lambda f, t=texts[name]: f.write(t.encode("utf-8"))))
-    return paths
+        for name in ("results.csv", "results.json", "report.md"):
+            atomic_write(stage / name, lambda f, t=texts[name]: f.write(t.encode("utf-8")))
+    return [out / name for name in ("learning_curves.png", "results.csv", "results.json", "report.md")]
 
 
 # ---------------------------------------------------------------------------- sources of variants

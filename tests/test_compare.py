@@ -8,6 +8,7 @@ import csv
 import json
 import math
 import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -373,3 +374,35 @@ def test_cli_out_is_a_file(tmp_path, capsys):
     assert main(["compare", "task0", "task1", "--seeds", "4", "--out", str(out)]) == 2
     assert len(capsys.readouterr().err.strip().splitlines()) == 1
     assert out.read_text() == "keep"
+
+
+def test_a_failed_write_never_discards_the_computed_comparison(tmp_path, monkeypatch, capsys):
+    """The disk fills after the numbers are computed: the table was already printed, the error
+    is one line naming where the results were kept, and that file holds the whole report."""
+    import errno
+
+    from ridax import compare as compare_lib
+
+    def full_disk(path, write):
+        raise OSError(errno.ENOSPC, "No space left on device", str(path))
+
+    monkeypatch.setattr(compare_lib, "atomic_write", full_disk)
+    monkeypatch.setattr("ridax.plots.atomic_write", full_disk, raising=False)
+    out = tmp_path / "cmp"
+    rc = main(["compare", "task0", "task1", "--seeds", "4", "--steps", "20", "--reps", "20", "--out", str(out)])
+    captured = capsys.readouterr()
+    assert rc == 2
+    assert "steps_to_criterion" in captured.out or "total" in captured.out  # the table came first
+    (line,) = captured.err.strip().splitlines()
+    assert "No space left on device" in line and "kept in " in line
+    kept = Path(line.split("kept in ")[1].strip())
+    report = json.loads(kept.read_text())
+    assert set(report["variants"]) == {"task0", "task1"} and "total" in report["measures"]
+    kept.unlink()
+    assert not out.exists() or not any(out.iterdir())  # nothing half-written
+    # and in Python the exception carries the report itself
+    variants = synthetic()
+    with pytest.raises(compare_lib.ResultsKept) as info:
+        compare_variants(variants, out_dir=tmp_path / "py", reps=20)
+    assert info.value.report["measures"] and info.value.kept.exists()
+    info.value.kept.unlink()

@@ -607,3 +607,16 @@ def test_two_jax_distributed_processes_match_one(grid_sweep, tmp_path):
         assert f"process {i} points 4" in stdout
     assert_same_arrays(sweep_lib.open_sweep(out).load(), grid_sweep[0].load())
     assert chunk_files(out) == ["chunk_00000.npz", "chunk_00001.npz", "chunk_00002.npz"]
+
+
+def test_a_task2_sweep_stores_the_legs_outcomes_as_the_run_gives_them(tmp_path):
+    """steps_to_light, light_found and leg_collisions are stored per seed, so a sweep's
+    Table 7-1 never has to be guessed from the collision counts."""
+    config = tasks.task2(leg_steps=20)
+    result = ridax.sweep(config, seeds=6, steps=100, out=tmp_path / "s", progress=False)
+    arrays = result.load()
+    reference = ridax.run(config, seeds=6, steps=100, record="bins")
+    for field in ("steps_to_light", "light_found", "leg_collisions"):
+        assert field in result.fields
+        assert np.array_equal(arrays[field][0], np.asarray(getattr(reference, field))), field
+    assert (arrays["steps_to_light"][0] >= 0).all()  # 5 legs x 20 steps: every leg ended
