@@ -321,3 +321,11 @@ class NpzReader:
         if sha256_arrays(out.items()) != self.header["sha256"]:
             raise err(f"{p} is corrupted: SHA-256 checksum mismatch in its array data")
         return out
+
+
+def human_size(nbytes: int) -> str:
+    """A byte count for people: 512 bytes, 12.0 KiB, 3.4 MiB, 1.2 GiB."""
+    for unit, scale in (("GiB", 2**30), ("MiB", 2**20), ("KiB", 2**10)):
+        if nbytes >= scale:
+            return f"{nbytes / scale:.1f} {unit}"
+    return f"{nbytes} bytes"

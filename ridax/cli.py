@@ -16,6 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ridax import _io
+
 #: The tasks ``ridax run`` reports (``ridax.tasks.REGISTRY`` entries with variants or a report).
 TASKS = ("task0", "task1", "task2", "task3", "task4")
 
@@ -75,6 +77,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument(
         "--sustain", type=int, default=None, help="task0, task1: steps the collision RI keeps control, default 1"
     )
+    run.add_argument("--no-progress", action="store_true", help="no progress bar")
     run.add_argument("--out", default=None, help="directory for summary.json, per-seed arrays (.npz) and pictures")
     run.add_argument(
         "--save-da",
@@ -133,7 +136,12 @@ def _parser() -> argparse.ArgumentParser:
         help="sweep directories to compare instead of tasks; each grid point is a variant",
     )
     cmp.add_argument("--seeds", type=int, default=256, help="number of seeds (0..N-1), at least 2, default 256")
-    cmp.add_argument("--steps", type=int, default=100, help="time steps per vehicle, default 100")
+    cmp.add_argument(
+        "--steps",
+        type=int,
+        default=None,
+        help="time steps per vehicle, default the tasks' own length (100; task2: every leg's cap)",
+    )
     cmp.add_argument("--reps", type=int, default=1000, help="bootstrap resamples, default 1000")
     cmp.add_argument("--seed", type=int, default=0, help="seed of the bootstrap resamples, default 0")
     cmp.add_argument(
@@ -143,6 +151,7 @@ def _parser() -> argparse.ArgumentParser:
         help="bins in the collision-free window of the criterion, default 3 (30 steps)",
     )
     cmp.add_argument("--baseline", default=None, help="the variant the others are compared with (default: the first)")
+    cmp.add_argument("--no-progress", action="store_true", help="no progress bar")
     cmp.add_argument(
         "--out", default=None, help="directory for report.md, results.csv, results.json and learning_curves.png"
     )
@@ -176,7 +185,9 @@ def _add_sweep_parser(sub) -> None:
     )
     swp.add_argument("task", help="a task name (ridax.tasks.REGISTRY: task0, task1, task1-no-ri, ...)")
     swp.add_argument("--seeds", required=True, help="number of seeds (0..N-1)")
-    swp.add_argument("--steps", required=True, help="time steps per vehicle")
+    swp.add_argument(
+        "--steps", default=None, help="time steps per vehicle, default the task's own length (100; task2: 2000)"
+    )
     swp.add_argument(
         "--grid",
         action="append",
@@ -344,8 +355,9 @@ def _check_output_paths(args) -> None:
             raise UsageError(f"--save-da: {args.save_da} is also the --out directory")
 
 
-def _progress(header: str):
-    """A progress callback for the reports: prints `header` before the first message."""
+def _progress(header: str, bar: bool = False):
+    """A progress callback for the reports: prints `header` before the first message; ``bar``:
+    each run shows a progress bar on stderr too."""
     printed = []
 
     def progress(message: str) -> None:
@@ -354,6 +366,7 @@ def _progress(header: str):
             printed.append(True)
         print(f"  {message}", flush=True)
 
+    progress.bar = bar
     return progress
 
 
@@ -407,7 +420,7 @@ def cmd_light_task(args) -> int:
     if args.load_teacher:
         header += f"; instructor from {args.load_teacher} ({reports.describe_history(teacher_history)})"
     lines, summary, results = reports.REPORTS[tasks_lib.task(args.task).report](
-        seeds, arena, load, progress=_progress(header), **kwargs, **report_kwargs
+        seeds, arena, load, progress=_progress(header, bar=not args.no_progress), **kwargs, **report_kwargs
     )
     print("\n".join(lines))
     summary["run"] = {
@@ -514,11 +527,17 @@ def cmd_run(args) -> int:
 
     runs, summaries = [], {}
     loaded = f"; DAs from {args.load_da} ({reports.describe_history(loaded_history)})" if args.load_da else ""
-    print(f"ridax run {args.task}: {args.seeds} seeds x {args.steps} steps, arena {configs[0][1].arena.name!r}{loaded}")
+    need = sum(engine_lib.bytes_per_seed(config, args.steps) for _, config, _ in configs) * args.seeds
+    print(
+        f"ridax run {args.task}: {args.seeds} seeds x {args.steps} steps, arena {configs[0][1].arena.name!r}"
+        f"{loaded} (about {_io.human_size(need)} of results)"
+    )
     print("collisions per 100 steps, mean over seeds [95% CI]")
     print(f"{'vehicle':<9} {'whole run':<28} {'first third':<26} {'last third':<26} thesis (1 trial)")
     for label, config, thesis in configs:
-        result = ridax.run(config, seeds=args.seeds, steps=args.steps, learner=learners.get(label))
+        result = ridax.run(
+            config, seeds=args.seeds, steps=args.steps, learner=learners.get(label), progress=not args.no_progress
+        )
         summary = _summary(result, args.steps)
         summary["thesis_collisions_per_100"] = thesis
         summaries[label] = summary
@@ -571,13 +590,31 @@ def cmd_compare(args) -> int:
         configs = [tasks_lib.get(name) for name in args.tasks]  # unknown names fail here
         if args.seeds < 2:
             raise UsageError(f"--seeds: need at least 2 seeds to compare, got {args.seeds}")
+        if args.steps is None:
+            lengths = {name: config.protocol_steps for name, config in zip(args.tasks, configs)}
+            if len(set(lengths.values())) > 1:
+                raise UsageError(
+                    "--steps: the tasks run for different lengths ("
+                    + ", ".join(f"{k} {v}" for k, v in lengths.items())
+                    + "); give --steps to compare them over the same steps"
+                )
+            args.steps = next(iter(lengths.values()))
         if args.steps < 1:
             raise UsageError(f"--steps: must be at least 1, got {args.steps}")
         if args.baseline is not None and args.baseline not in args.tasks:
             raise UsageError(f"--baseline: {args.baseline!r} is not one of the tasks ({', '.join(args.tasks)})")
         bin_steps = configs[0].bin_steps
-        print(f"ridax compare: running {', '.join(args.tasks)}: {args.seeds} seeds x {args.steps} steps", flush=True)
-        variants = compare_lib.variants_from_run(args.tasks, args.seeds, args.steps)
+        from ridax import engine
+
+        for config in configs:  # too many seeds for this machine: one line, before anything runs
+            engine.check_memory(config, args.seeds, args.steps, "bins")
+        need = sum(engine.bytes_per_seed(c, args.steps, "bins") for c in configs) * args.seeds
+        print(
+            f"ridax compare: running {', '.join(args.tasks)}: {args.seeds} seeds x {args.steps} steps "
+            f"(about {_io.human_size(need)} of results)",
+            flush=True,
+        )
+        variants = compare_lib.variants_from_run(args.tasks, args.seeds, args.steps, progress=not args.no_progress)
         source = "runs"
     report = compare_lib.compare_variants(
         variants,

@@ -564,12 +564,13 @@ class Variants(dict):
         self.nonfinite[label] = int((~finite).sum())
 
 
-def variants_from_run(names: list[str], seeds, steps: int) -> dict[str, np.ndarray]:
+def variants_from_run(names: list[str], seeds, steps: int, progress: bool = False) -> dict[str, np.ndarray]:
     """Run each named task (:data:`ridax.tasks.REGISTRY`) over ``seeds`` for ``steps`` steps
     (``record="bins"``) and return label (the task name) -> collisions per bin ``[S, B]``.
 
     Every name is checked before anything runs: unknown or repeated names, fewer than two
     names, fewer than 2 seeds, or tasks with different ``bin_steps`` raise ValueError.
+    ``progress``: a progress bar per task on stderr (``ridax.run(..., progress=True)``).
     """
     import ridax
     from ridax import engine, tasks
@@ -590,7 +591,7 @@ def variants_from_run(names: list[str], seeds, steps: int) -> dict[str, np.ndarr
         raise ValueError(f"tasks: variants bin collisions differently (bin_steps {sorted(widths)})")
     out = Variants()
     for name, config in configs.items():
-        result = ridax.run(config, seed_array, steps, record="bins")
+        result = ridax.run(config, seed_array, steps, record="bins", progress=progress)
         out.add(name, np.asarray(result.collisions_per_bin), np.asarray(result.finite))
     return out
 

@@ -857,6 +857,8 @@ def run(
     devices=None,
     learner=None,
     policy_states=None,
+    progress: bool = False,
+    chunk_seeds: int | None = None,
 ) -> Result:
     """Run every seed of `config` for `steps` steps as one compiled program.
 
@@ -874,6 +876,12 @@ def run(
       policy_states: {name: trained DA states with a leading seed axis} for the trained-DA RIs
         (``ridax.reflexes.from_policy``) of the vehicle or its pretraining phases; required
         for those without ``trained_on``, and used instead of training the others.
+      progress: show a progress bar on stderr (seeds done, vehicle-steps per second). The
+        seeds then run in chunks of ``chunk_seeds`` (default: up to 20 equal chunks of at least
+        256 seeds) through one compiled program; a seed's results do not depend on the seeds run
+        beside it, so they are the same as in one batch.
+      chunk_seeds: run the seeds in chunks of this many (the last one padded), e.g. to bound
+        the working memory; default one batch (or the progress bar's chunks).
     Returns:
       :class:`Result`, seed axis first, in the order of `seeds`.
     """
@@ -893,7 +901,30 @@ def run(
         learner = check_learner(config, learner, len(seed_array))
     if policy_states is not None or any(not r.trained_on for rs in policy_reflexes(config).values() for r in rs):
         policy_states = check_policy_states(config, policy_states if policy_states is not None else {}, len(seed_array))
+    if chunk_seeds is not None:
+        _validate.integer("chunk_seeds", chunk_seeds, lo=1)
     run_fn = _compiled(config, int(steps), record)
-    seed_array, learner, policy_states = shard_seeds((seed_array, learner, policy_states), devices)
-    result = run_fn(seed_array, params, learner, policy_states)
-    return jax.tree.map(lambda a: a[:n_seeds], result)
+    if chunk_seeds is None and not progress:
+        seed_array, learner, policy_states = shard_seeds((seed_array, learner, policy_states), devices)
+        result = run_fn(seed_array, params, learner, policy_states)
+        return jax.tree.map(lambda a: a[:n_seeds], result)
+    n_chunks = -(-n_seeds // chunk_seeds) if chunk_seeds else min(20, -(-n_seeds // 256))
+    chunk = -(-n_seeds // n_chunks)
+    chunk = -(-chunk // len(devices)) * len(devices)
+    from ridax.sweep.progress import _Progress
+
+    bar = _Progress(bool(progress), n_seeds, 0, int(steps), 1, desc=config.name)
+    pieces = []
+    try:
+        for first in range(0, n_seeds, chunk):
+            # the last chunk repeats its last seed up to the chunk size: one compiled shape
+            index = np.minimum(np.arange(first, first + chunk), n_seeds - 1)
+            taken = jax.tree.map(lambda a: a[index], (seed_array, learner, policy_states))
+            chunk_seeds_, chunk_learner, chunk_policy = shard_seeds(taken, devices)
+            out = run_fn(chunk_seeds_, params, chunk_learner, chunk_policy)
+            n = min(chunk, n_seeds - first)
+            pieces.append(jax.device_get(jax.tree.map(lambda a: a[:n], out)))
+            bar.update(n)
+    finally:
+        bar.close()
+    return jax.tree.map(lambda *xs: jnp.asarray(np.concatenate(xs)), *pieces)

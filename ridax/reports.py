@@ -12,6 +12,7 @@ import jax
 import numpy as np
 
 from ridax import checkpoint, engine, tasks
+from ridax._io import human_size
 from ridax.stats import bootstrap_ci, censored_summary, format_ci, format_quantiles, mean_summary
 
 LIGHT_TASKS = ("task2", "task3", "task4")
@@ -92,9 +93,16 @@ def describe_history(history) -> str:
 
 
 def _run(config, seeds, steps, learner=None, progress=None, label="", policy_states=None):
+    """engine.run, announced through ``progress`` (a callback taking a line; with a true
+    ``bar`` attribute a progress bar shows too) with the memory the results will take."""
     if progress is not None:
-        progress(f"running {label or config.name}: {len(seeds)} seeds x {steps} steps")
-    return engine.run(config, seeds=seeds, steps=steps, learner=learner, policy_states=policy_states)
+        engine.check_memory(config, len(seeds), steps)
+        need = engine.bytes_per_seed(config, steps) * len(seeds)
+        progress(
+            f"running {label or config.name}: {len(seeds)} seeds x {steps} steps (about {human_size(need)} of results)"
+        )
+    bar = bool(getattr(progress, "bar", False))
+    return engine.run(config, seeds=seeds, steps=steps, learner=learner, policy_states=policy_states, progress=bar)
 
 
 def finite_seeds(results: dict):

@@ -156,3 +156,25 @@ def test_the_task_table_states_its_units_names_its_vehicles_and_gives_the_thirds
     collisions = np.load(out / "RIDA.npz")["collisions"]
     np.testing.assert_allclose(summary["first_third_per_100"]["mean"], collisions[:, :10].sum(1).mean() * 10.0)
     np.testing.assert_allclose(summary["last_third_per_100"]["mean"], collisions[:, 20:].sum(1).mean() * 10.0)
+
+
+def test_run_announces_its_memory_and_shows_progress_unless_asked_not_to(capsys):
+    code, out, err = run_cli(["run", "task0", "--seeds", "3", "--steps", "10"], capsys)
+    assert code == 0 and "of results)" in out.splitlines()[0]
+    assert "3/3" in err  # the progress bar, on stderr
+    code, out, err = run_cli(["run", "task0", "--seeds", "3", "--steps", "10", "--no-progress"], capsys)
+    assert code == 0 and err == ""
+
+
+def test_compare_runs_the_tasks_own_length_and_refuses_mixed_lengths(capsys):
+    code, out, err = run_cli(["compare", "task0", "task1", "--seeds", "3", "--reps", "10", "--no-progress"], capsys)
+    assert code == 0 and "3 seeds x 100 steps" in out and "of results)" in out
+    code, out, err = run_cli(["compare", "task1", "task2", "--seeds", "3"], capsys)
+    assert code == 2 and "task1 100, task2 2000" in err and len(err.strip().splitlines()) == 1
+
+
+def test_a_sweep_runs_the_tasks_own_length_by_default(tmp_path):
+    import ridax
+
+    result = ridax.sweep("task2", seeds=2, out=tmp_path / "s", progress=False, grid=None)
+    assert result.steps == 2000

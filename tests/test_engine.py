@@ -16,7 +16,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 import ridax
-from ridax import engine
+from ridax import engine, tasks
 from ridax.learners import RRNN
 from ridax.reflexes import CollisionReflex
 
@@ -326,3 +326,17 @@ def test_a_start_beside_a_legs_protocol_is_refused_not_dropped():
     with pytest.raises(ValueError, match="start"):
         ridax.tasks.task1().replace(start=(2, 2, 0), protocol=config.protocol)
     assert ridax.tasks.task1().replace(start=(3, 3, 1)).start == (3, 3, 1)
+
+
+def test_progress_runs_in_chunks_with_the_same_results(capsys):
+    """progress=True (or chunk_seeds) runs the seeds chunk by chunk, the last one padded, through
+    one program; every array, the final DA states included, equals the one-batch run."""
+    config = tasks.task2(leg_steps=8)
+    trained = ridax.run(config, seeds=7, steps=12).final.learner
+    whole = ridax.run(config, seeds=7, steps=30, learner=trained)
+    chunked = ridax.run(config, seeds=7, steps=30, learner=trained, progress=True, chunk_seeds=3)
+    assert "7/7" in capsys.readouterr().err  # the bar reached every seed
+    for a, b in zip(jax.tree.leaves(whole), jax.tree.leaves(chunked)):
+        assert a.shape == b.shape and np.array_equal(np.asarray(a), np.asarray(b))
+    with pytest.raises(ValueError, match="chunk_seeds"):
+        ridax.run(config, seeds=7, steps=30, chunk_seeds=0)

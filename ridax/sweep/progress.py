@@ -9,7 +9,7 @@ import time
 class _Progress:
     """tqdm on stderr: seeds done (x grid points), vehicle-steps per second, time left."""
 
-    def __init__(self, enabled: bool, total: int, initial: int, steps: int, n_points: int):
+    def __init__(self, enabled: bool, total: int, initial: int, steps: int, n_points: int, desc: str = "sweep"):
         self.steps, self.bar, self.done, self.start = steps, None, 0, time.perf_counter()
         if enabled:
             from tqdm.auto import tqdm
@@ -19,9 +19,9 @@ class _Progress:
                 total=total,
                 initial=initial,
                 unit=unit,
-                unit_scale=True,
+                unit_scale=total >= 1000,  # "7/7 seeds", not "7.00/7.00"
                 file=sys.stderr,
-                desc="sweep",
+                desc=desc,
                 dynamic_ncols=True,
                 smoothing=0.1,
                 mininterval=0.5 if sys.stderr.isatty() else 10.0,

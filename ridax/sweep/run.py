@@ -45,7 +45,7 @@ def _process_info():
 def sweep(
     task,
     seeds,
-    steps: int,
+    steps: int | None = None,
     grid: Mapping[str, Sequence] | None = None,
     out=None,
     chunk_seeds: int | None = None,
@@ -58,7 +58,8 @@ def sweep(
     Args:
       task: a task name (``ridax.tasks.REGISTRY``) or a :class:`ridax.VehicleConfig`.
       seeds: a count N (seeds 0..N-1) or a 1-D array of integer seeds in [0, 2**32).
-      steps: steps per vehicle.
+      steps: steps per vehicle; default the task's own protocol length (100, or every leg's cap
+        of task 2's legs).
       grid: {hyperparameter name: values} (see :func:`param_names`); None for the defaults.
       out: the sweep directory (created; or resumed when it holds this sweep).
       chunk_seeds: seeds per chunk; default from the sizes (:func:`auto_chunking`), or, on a
@@ -83,7 +84,7 @@ def sweep(
     # -- validate everything in plain Python, before compiling or writing
     task_name, config = _resolve_config(task)
     seed_array = seeds_array(seeds)
-    steps = _validate.integer("steps", steps, lo=1)
+    steps = _validate.integer("steps", config.protocol_steps if steps is None else steps, lo=1)
     grid = _normalise_grid(config, grid)
     points = grid_points(grid)
     if out is None:
