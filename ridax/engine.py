@@ -45,7 +45,7 @@ from ridax.reflexes import PolicyReflex
 from ridax.worlds.grid.world import GridWorld, Pose
 from ridax.learners.rrnn import RRNN
 
-RECORDS = ("full", "bins")
+RECORDS = ("full", "bins", "telemetry")
 #: DA input kinds and their widths: the sonar and the light ring one-hot (near/middle/far),
 #: and the sonar's binary "wall within near_within steps" units of vehicle 4 (App. D).
 DA_INPUTS = sensors.INPUT_SIZES
@@ -261,6 +261,28 @@ class StepRecord:
     reinforcement: jnp.ndarray  # float32 []
     pose: jnp.ndarray  # int8 [3], (row, col, heading) after the step
     overrode: jnp.ndarray  # bool [], the winner's action differs from the DA's
+    telemetry: Any = None  # with record="telemetry": :class:`Telemetry` of this step
+
+
+@struct.dataclass
+class Telemetry:
+    """One step's read-outs (thesis 7.2.4's playback telemetry), recorded with
+    ``record="telemetry"``; with a leading [S, T] in :attr:`Result.telemetry`.
+
+    senses: {name: float32 [n]} the readings the step started from (``sonar`` [15] and,
+      with a light, ``light`` [15] and ``light_intensity`` [5]: the one-hot near/middle/far
+      levels of the five ring directions, and the photo-resistors' response).
+    whiskers: bool [2], the whiskers' contacts testing the DA's proposal.
+    da_action: int32 [], phi_DA. action: int32 [], the move that reached the actuators.
+    ri_active: bool [p], each RI's activation (by rank). ri_action: int32 [p], its proposal.
+    """
+
+    senses: dict
+    whiskers: jnp.ndarray
+    da_action: jnp.ndarray
+    action: jnp.ndarray
+    ri_active: jnp.ndarray
+    ri_action: jnp.ndarray
 
 
 @struct.dataclass
@@ -286,6 +308,8 @@ class Result:
       legs protocol a stopped vehicle counts for no component.
     collisions: bool [S, T], winner: int8 [S, T], reinforcement: float32 [S, T] and
       poses: int8 [S, T + 1, 3] (start pose first), with record="full"; None with "bins".
+    telemetry: :class:`Telemetry` [S, T] with record="telemetry" (the per-step arrays of "full"
+      as well); None otherwise. ``ridax.telemetry`` writes and reads it as a file.
     steps_to_light, leg_collisions: int32 [S, n_legs] with a legs protocol (task 2): steps
       each leg took to reach the light (``leg_steps`` where it was not found, -1 where the run
       ended before the leg did) and its collisions; None otherwise.
@@ -315,6 +339,7 @@ class Result:
     winner: Any = None
     reinforcement: Any = None
     poses: Any = None
+    telemetry: Any = None
 
     @property
     def total_collisions(self):
@@ -327,13 +352,14 @@ class Result:
         return self.nonfinite_at < 0
 
 
-def make_vehicle(config: VehicleConfig):
+def make_vehicle(config: VehicleConfig, record_telemetry: bool = False):
     """(init, step) pure functions for one vehicle of `config`: the grid world
     (:class:`ridax.worlds.grid.world.GridWorld`) driven by the RIDA core (:mod:`ridax.core`).
 
     init(seed: uint32 [], params, learner=None, reflex_states=None) -> VehicleState
       (learner: a trained DA state; reflex_states: {rank index: state} for trained-DA RIs)
-    step(state, params) -> (VehicleState, StepRecord)
+    step(state, params) -> (VehicleState, StepRecord); ``record_telemetry``: the record carries
+      the step's :class:`Telemetry` too (the same step otherwise).
     """
     world = config.world
     reflexes, shaping = config.ranked_reflexes, config.ranked_shaping
@@ -452,6 +478,22 @@ def make_vehicle(config: VehicleConfig):
             pose=pose.as_array(),
             overrode=decision.overrode & healthy,
         )
+        if record_telemetry:
+            n_ri = len(reflexes)
+            record = record.replace(
+                telemetry=Telemetry(
+                    senses={k: v.astype(jnp.float32) for k, v in senses.items()},
+                    whiskers=probe(decision.da_action)["whiskers"],
+                    da_action=jnp.asarray(decision.da_action, jnp.int32),
+                    action=jnp.asarray(action, jnp.int32),
+                    ri_active=jnp.stack([jnp.asarray(p.active, bool) for p in decision.proposals])
+                    if n_ri
+                    else jnp.zeros((0,), bool),
+                    ri_action=jnp.stack([jnp.asarray(p.action, jnp.int32) for p in decision.proposals])
+                    if n_ri
+                    else jnp.zeros((0,), jnp.int32),
+                )
+            )
         if protocol is not None:  # once the protocol is over the vehicle stops: nothing moves, learns or counts
             running = protocol.running(state.protocol)
             new_state = jax.tree.map(lambda new, old: jnp.where(running, new, old), new_state, state)
@@ -552,11 +594,11 @@ def make_run_one(config: VehicleConfig, steps: int, record: str = "full"):
     ``policy_states``: {name: state} for trained-DA RIs (``from_policy``), used instead of
     training them, and required for those without ``trained_on``.
     """
-    init, step = make_vehicle(config)
+    init, step = make_vehicle(config, record_telemetry=record == "telemetry")
     n_components = len(config.reflexes) + 1
     width = config.bin_steps
     n_full, remainder = divmod(steps, width)
-    keep_steps = record == "full"
+    keep_steps = record in ("full", "telemetry")
 
     def run_bin(state, params, length):
         # unroll=2: two steps per loop iteration, 10-14 % less CPU time per task-1 step on
@@ -591,6 +633,7 @@ def make_run_one(config: VehicleConfig, steps: int, record: str = "full"):
                 winner=records.winner,
                 reinforcement=records.reinforcement,
                 poses=jnp.concatenate([start_pose[None], records.pose]),
+                telemetry=records.telemetry,
             )
         if config.protocol is not None:
             full.update(
@@ -868,7 +911,8 @@ def run(
       steps: time steps per vehicle; default the task's own protocol length
         (:attr:`VehicleConfig.protocol_steps`: 100, or every leg's cap for a legs protocol).
       params: numeric hyperparameters (default ``config.params()``).
-      record: "full" keeps per-step arrays; "bins" only per-bin counts (memory O(S * T / 10)).
+      record: "full" keeps per-step arrays; "bins" only per-bin counts (memory O(S * T / 10));
+        "telemetry" the per-step arrays and every step's read-outs (:class:`Telemetry`).
       devices: devices to shard the seed axis over: None (all local devices), a count (the
         first N local devices) or a list.
       learner: trained DA states with a leading seed axis (e.g. ``result.final.learner`` of

@@ -121,8 +121,9 @@ _MIN_CELL_PX = 4
 
 
 def frame_size(height: int, width: int, cell_px: int = 32) -> tuple[int, int]:
-    """(width_px, height_px) of a picture of an ``height x width`` map."""
-    return (width + 2) * cell_px, CAPTION_PX + (height + 2) * cell_px
+    """(width_px, height_px) of a picture of an ``height x width`` map, legend included."""
+    width_px = (width + 2) * cell_px
+    return width_px, CAPTION_PX + (height + 2) * cell_px + _legend_height(width_px)
 
 
 def cell_box(r: int, c: int, cell_px: int = 32) -> tuple[int, int, int, int]:
@@ -278,10 +279,58 @@ def _font(size: int = 11):
         return ImageFont.load_default()
 
 
+#: The legend under every picture: (kind, colour, text).
+LEGEND = (
+    ("triangle", DA_COLOR, "DA in control"),
+    ("triangle", REFLEX_COLOR, "a reflex in control"),
+    ("dot", COLLISION_COLOR, "collision"),
+    ("line", TRAIL_COLOR, "path"),
+    ("dot", LIGHT_COLOR, "light"),
+    ("ring", START_COLOR, "start"),
+)
+LEGEND_ROW_PX = 14
+_SWATCH_PX = 10
+
+
+def _legend_items(width_px: int) -> list[tuple[int, int, tuple]]:
+    """(x, row, item) of each legend entry, wrapped to ``width_px``."""
+    font, x, row, out = _font(), 4, 0, []
+    for item in LEGEND:
+        w = _SWATCH_PX + 4 + int(font.getlength(item[2])) + 10
+        if x + w > width_px and x > 4:
+            x, row = 4, row + 1
+        out.append((x, row, item))
+        x += w
+    return out
+
+
+def _legend_height(width_px: int) -> int:
+    return (_legend_items(width_px)[-1][1] + 1) * LEGEND_ROW_PX + 4
+
+
+def _draw_legend(img: Image.Image, top: int) -> None:
+    d = ImageDraw.Draw(img)
+    d.fontmode = "1"
+    d.rectangle((0, top, img.width - 1, img.height - 1), fill=CAPTION_BG)
+    for x, row, (kind, color, text) in _legend_items(img.width):
+        y = top + 3 + row * LEGEND_ROW_PX
+        box = (x, y + 1, x + _SWATCH_PX, y + 1 + _SWATCH_PX)
+        if kind == "triangle":
+            d.polygon([(x, y + 11), (x + 5, y + 1), (x + 10, y + 11)], fill=color, outline=OUTLINE_COLOR)
+        elif kind == "dot":
+            d.ellipse(box, fill=color)
+        elif kind == "ring":
+            d.ellipse(box, outline=color, width=2)
+        else:
+            d.line((x, y + 6, x + _SWATCH_PX, y + 6), fill=color, width=3)
+        d.text((x + _SWATCH_PX + 4, y), text, fill=TEXT_COLOR, font=_font())
+
+
 def _background(walls: np.ndarray, light, cell_px: int) -> Image.Image:
-    """Walls, border, free cells, grid lines, light; empty caption band."""
+    """Walls, border, free cells, grid lines, light; empty caption band; the legend."""
     h, w = walls.shape
     img = Image.new("RGB", frame_size(h, w, cell_px), WALL_COLOR)
+    _draw_legend(img, CAPTION_PX + (h + 2) * cell_px)
     d = ImageDraw.Draw(img)
     d.rectangle((0, 0, img.width - 1, CAPTION_PX - 1), fill=CAPTION_BG)
     for r in range(h):

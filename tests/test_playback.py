@@ -18,6 +18,7 @@ from ridax.playback import (
     FREE_COLOR,
     LIGHT_COLOR,
     REFLEX_COLOR,
+    TEXT_COLOR,
     TRAIL_COLOR,
     WALL_COLOR,
     cell_center,
@@ -89,7 +90,8 @@ def test_bumpy_run_fixture_is_what_the_tests_assume():
 def test_frame_has_expected_pixel_size(cell_px):
     rows, cols, heads, collided, winner = bumpy_run()
     img = render_frame(WALLS, rows, cols, heads, 3, collided, winner, cell_px=cell_px)
-    assert img.size == ((W + 2) * cell_px, CAPTION_PX + (H + 2) * cell_px)
+    map_height = CAPTION_PX + (H + 2) * cell_px
+    assert img.width == (W + 2) * cell_px and img.height > map_height  # the legend band below the map
     assert img.size == frame_size(H, W, cell_px)
     assert img.mode == "RGB"
 
@@ -100,7 +102,7 @@ def test_row_zero_is_at_the_top_and_column_zero_at_the_left():
     img = render_frame(walls, [3], [0], [0], 0, trail=False, cell_px=CELL)
     x0, y0 = (4 + 1) * CELL + CELL // 2, CAPTION_PX + (0 + 1) * CELL + CELL // 2
     assert img.getpixel((x0, y0)) == WALL_COLOR
-    assert img.getpixel((x0, img.height - CELL - CELL // 2)) == FREE_COLOR  # (3, 4)
+    assert img.getpixel((x0, CAPTION_PX + (3 + 1) * CELL + CELL // 2)) == FREE_COLOR  # (3, 4)
 
 
 def test_wall_cells_border_and_free_cells_have_their_colours():
@@ -204,7 +206,24 @@ def test_no_collisions_no_red():
     rows, cols, heads, _, winner = simulate(WALLS, start=(3, 0, 2), actions=[0, 0, 0])
     img = render_frame(WALLS, rows, cols, heads, 3, None, winner, cell_px=CELL)
     assert _red_cells(img) == set()
-    assert COLLISION_COLOR not in {c for _, c in img.getcolors(1 << 16)}
+    arena_part = img.crop((0, 0, img.width, CAPTION_PX + (H + 2) * CELL))  # the legend has its red dot
+    assert COLLISION_COLOR not in {c for _, c in arena_part.getcolors(1 << 16)}
+
+
+@pytest.mark.parametrize("cell_px", [4, 32])
+def test_every_picture_has_a_legend_with_each_symbol(cell_px):
+    """The band under the map shows a swatch of every colour the map uses, with its text."""
+    from ridax.playback import LEGEND
+
+    rows, cols, heads, collided, winner = bumpy_run()
+    for img in (
+        render_frame(WALLS, rows, cols, heads, 3, collided, winner, cell_px=cell_px),
+        render_path(WALLS, rows, cols, heads, collided, cell_px=cell_px),
+    ):
+        band = img.crop((0, CAPTION_PX + (H + 2) * cell_px, img.width, img.height))
+        colours = {c for _, c in band.getcolors(1 << 16)}
+        assert {color for _, color, _ in LEGEND} <= colours
+        assert TEXT_COLOR in colours
 
 
 def test_caption_reports_time_and_collisions():
