@@ -78,6 +78,13 @@ def _parser() -> argparse.ArgumentParser:
         "--sustain", type=int, default=None, help="task0, task1: steps the collision RI keeps control, default 1"
     )
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
+    run.add_argument(
+        "--record",
+        default=None,
+        metavar="SEED[,SEED...]",
+        help="store every step of these seeds (pose, readings, proposals, winner, action, R) as "
+        "LABEL.telemetry.npz in --out, for ridax playback",
+    )
     run.add_argument("--out", default=None, help="directory for summary.json, per-seed arrays (.npz) and pictures")
     run.add_argument(
         "--save-da",
@@ -155,6 +162,18 @@ def _parser() -> argparse.ArgumentParser:
     cmp.add_argument(
         "--out", default=None, help="directory for report.md, results.csv, results.json and learning_curves.png"
     )
+    play = sub.add_parser(
+        "playback",
+        help="draw a recorded run (ridax run --record) as a PNG or an animated GIF",
+        description="Draw one seed of a telemetry file written by ridax run --record: a PNG of its whole "
+        "path with the collisions marked (figs. 7-5, 7-8), or a GIF that also shows, step by step, the "
+        "sensor read-outs and which component is in control. Two files are drawn side by side.",
+    )
+    play.add_argument("files", nargs="+", metavar="FILE", help="one or two LABEL.telemetry.npz files")
+    play.add_argument("--seed", type=int, default=None, help="the recorded seed to draw, default the first")
+    play.add_argument("--out", required=True, metavar="PATH", help="the picture to write: PATH.png or PATH.gif")
+    play.add_argument("--max-frames", type=int, default=400, help="GIF: at most this many frames, default 400")
+    play.add_argument("--fps", type=float, default=8, help="GIF: frames per second, default 8")
     _add_sweep_parser(sub)
     from ridax.worlds.walker import command as walker_command
 
@@ -276,7 +295,7 @@ def _fmt(stat: dict) -> str:
     return format_ci(stat["mean"], stat["ci95"], 2, width=6, n=stat.get("n"))
 
 
-def _write_outputs(out: Path, args, runs, summaries):
+def _write_outputs(out: Path, args, runs, summaries, recorder=None):
     from ridax import _io
     from ridax.plots import plot_learning_curves
     import ridax
@@ -298,6 +317,8 @@ def _write_outputs(out: Path, args, runs, summaries):
             _write_vehicle(stage, label, config.arena, result)
         curves = {label: np.asarray(result.collisions_per_bin) for label, _, result in runs}
         plot_learning_curves(curves, stage / "collisions_per_10.png", title=f"{args.task}: {args.seeds} seeds")
+        if recorder is not None:
+            recorder.write(stage)
 
 
 def _write_vehicle(out: Path, label: str, arena, result) -> None:
@@ -353,6 +374,47 @@ def _check_output_paths(args) -> None:
                 )
         if args.save_da and Path(args.save_da).absolute() == out.absolute():
             raise UsageError(f"--save-da: {args.save_da} is also the --out directory")
+
+
+def _record_arg(args) -> list[int] | None:
+    """--record SEED[,SEED...]: the seeds (each one of the run's 0..N-1); needs --out."""
+    if args.record is None:
+        return None
+    if not args.out:
+        raise UsageError("--record: the telemetry is written into --out DIR; give --out")
+    seeds = []
+    for part in args.record.split(","):
+        seed = _int_arg("--record", part, lo=0)
+        if seed >= args.seeds:
+            raise UsageError(f"--record: seed {seed} is not run (--seeds {args.seeds} runs seeds 0..{args.seeds - 1})")
+        seeds.append(seed)
+    return seeds
+
+
+def cmd_playback(args) -> int:
+    from ridax import playback, telemetry
+
+    if len(args.files) > 2:
+        raise UsageError(f"playback: one or two telemetry files, got {len(args.files)}")
+    if args.max_frames < 1:
+        raise UsageError(f"--max-frames: must be at least 1, got {args.max_frames}")
+    if not (args.fps > 0 and np.isfinite(args.fps)):
+        raise UsageError(f"--fps: must be a positive number, got {args.fps}")
+    out = playback.check_image_path(args.out)
+    recordings = [telemetry.load(path) for path in args.files]
+    seed = int(recordings[0].seeds[0]) if args.seed is None else args.seed
+    for recording in recordings:
+        recording.index(seed)  # a seed not recorded: one line, before drawing
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise UsageError(f"--out: cannot make the folder {out.parent} ({error.strerror or error})") from None
+    if not os.access(out.parent, os.W_OK | os.X_OK):
+        raise UsageError(f"--out: {out.parent} is not writable")
+    playback.save_recording(out, recordings, seed, fps=args.fps, max_frames=args.max_frames)
+    labels = " and ".join(r.label for r in recordings)
+    print(f"wrote {out} ({labels}, seed {seed}, {recordings[0].steps(seed)['winner'].shape[0]} steps)")
+    return 0
 
 
 def _progress(header: str, bar: bool = False):
@@ -419,8 +481,12 @@ def cmd_light_task(args) -> int:
         header += f"; DAs from {args.load_da} ({reports.describe_history(loaded_history)})"
     if args.load_teacher:
         header += f"; instructor from {args.load_teacher} ({reports.describe_history(teacher_history)})"
+    from ridax.telemetry import Recorder
+
+    progress = _progress(header, bar=not args.no_progress)
+    progress.recorder = Recorder(args.record) if args.record else None
     lines, summary, results = reports.REPORTS[tasks_lib.task(args.task).report](
-        seeds, arena, load, progress=_progress(header, bar=not args.no_progress), **kwargs, **report_kwargs
+        seeds, arena, load, progress=progress, **kwargs, **report_kwargs
     )
     print("\n".join(lines))
     summary["run"] = {
@@ -448,6 +514,8 @@ def cmd_light_task(args) -> int:
                 _write_vehicle(stage, label, arena, result)
             for name, (curves, ylabel, title) in reports.figures(args.task, results).items():
                 plot_learning_curves(curves, stage / name, ylabel=ylabel, title=f"{title}, {len(seeds)} seeds")
+            if progress.recorder is not None:
+                progress.recorder.write(stage)
         print(
             f"wrote {out}/summary.json, per-seed arrays (.npz), GIFs and "
             f"{', '.join(reports.figures(args.task, results))}"
@@ -481,6 +549,7 @@ def cmd_run(args) -> int:
             raise UsageError(f"{flag}: only for {' and '.join(allowed)}, not {args.task}")
     if args.seeds < 1:
         raise UsageError(f"--seeds: must be at least 1, got {args.seeds}")
+    args.record = _record_arg(args)
     if args.no_ri and args.sustain is not None:
         raise UsageError("--sustain: with --no-ri there is no collision RI to keep control")
     if args.sustain is None:
@@ -506,6 +575,9 @@ def cmd_run(args) -> int:
         args.performance_steps = performance
     if tasks_lib.task(args.task).report is not None:
         return cmd_light_task(args)
+    from ridax.telemetry import Recorder
+
+    recorder = Recorder(args.record) if args.record else None
     if args.task == "task0" and (args.save_da or args.load_da):
         raise UsageError(f"{'--save-da' if args.save_da else '--load-da'}: task0's vehicle has no learning DA")
     _check_output_paths(args)
@@ -538,6 +610,8 @@ def cmd_run(args) -> int:
         result = ridax.run(
             config, seeds=args.seeds, steps=args.steps, learner=learners.get(label), progress=not args.no_progress
         )
+        if recorder is not None:
+            recorder.add(label, config, np.arange(args.seeds), args.steps, learners.get(label))
         summary = _summary(result, args.steps)
         summary["thesis_collisions_per_100"] = thesis
         summaries[label] = summary
@@ -559,8 +633,9 @@ def cmd_run(args) -> int:
         reports.save_da(args.save_da, config, result, history)
         print(f"wrote {args.save_da} (the {label} vehicle's DAs: {reports.describe_history(history)})")
     if out is not None:
-        _write_outputs(out, args, runs, summaries)
-        print(f"wrote {out}/summary.json, per-seed arrays (.npz), GIFs and collisions_per_10.png")
+        _write_outputs(out, args, runs, summaries, recorder)
+        recorded = ", telemetry (.telemetry.npz)" if recorder is not None else ""
+        print(f"wrote {out}/summary.json, per-seed arrays (.npz){recorded}, GIFs and collisions_per_10.png")
     return 0
 
 
@@ -753,11 +828,16 @@ def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     warnings.showwarning = _warning_line  # a known-divergent setting is one line on stderr
     try:
-        if getattr(args, "out", None):  # before anything is computed
-            from ridax import _io
-
+        if getattr(args, "out", None) and args.command != "playback":  # a folder, before anything is computed
             _io.check_output_dir(args.out)
-        return {"run": cmd_run, "compare": cmd_compare, "sweep": cmd_sweep, "walker": cmd_walker}[args.command](args)
+        commands = {
+            "run": cmd_run,
+            "compare": cmd_compare,
+            "sweep": cmd_sweep,
+            "walker": cmd_walker,
+            "playback": cmd_playback,
+        }
+        return commands[args.command](args)
     except ValueError as error:  # configuration and input errors, raised before compiling
         print(f"ridax: error: {error}", file=sys.stderr)
         return 2

@@ -76,6 +76,9 @@ __all__ = [
     "save_gif",
     "save_path_png",
     "side_by_side",
+    "render_recording",
+    "save_recording",
+    "check_image_path",
 ]
 
 N_HEADINGS = len(DELTAS)
@@ -571,3 +574,146 @@ def side_by_side(images: Sequence[Image.Image], labels: Sequence[str], gap: int 
         d.text((x + 2, 3), str(label), fill=TEXT_COLOR, font=font)
         x += im.width + gap
     return out
+
+
+# --------------------------------------------------------------------------
+# telemetry playback (thesis 7.2.4, fig. 7-3): a recorded run with its read-outs
+# --------------------------------------------------------------------------
+
+PANEL_PX = 210  # width of the read-out panel beside an animated frame
+IMAGE_FORMATS = (".png", ".gif")
+_LEVEL_LETTERS = "nmf"  # near, middle, far (7.2.3)
+_RING_NAMES = ("L90", "L45", "F", "R45", "R90")
+
+
+def _levels(one_hot) -> list[str]:
+    """A ring's one-hot levels [15] as five letters (n near, m middle, f far), S0 to S4."""
+    levels = np.asarray(one_hot).reshape(len(_RING_NAMES), len(_LEVEL_LETTERS)).argmax(1)
+    return [_LEVEL_LETTERS[v] for v in levels]
+
+
+def _panel(recording, steps: dict, t: int, height: int) -> Image.Image:
+    """The read-outs of step t (what the vehicle sensed at pose t and what it then did)."""
+    from ridax.telemetry import ACTION_NAMES
+
+    img = Image.new("RGB", (PANEL_PX, height), CAPTION_BG)
+    d = ImageDraw.Draw(img)
+    d.fontmode = "1"
+    font, y = _font(), 4
+    n_steps = steps["winner"].shape[0]
+
+    def line(text, color=TEXT_COLOR):
+        nonlocal y
+        d.text((6, y), text, fill=color, font=font)
+        y += 14
+
+    def row(label, cells):  # a label and the five ring sensors' columns
+        nonlocal y
+        d.text((6, y), label, fill=TEXT_COLOR, font=font)
+        for i, cell in enumerate(cells):
+            d.text((62 + 29 * i, y), cell, fill=TEXT_COLOR, font=font)
+        y += 14
+
+    if t >= n_steps:
+        line(f"step {t}: the end of the run")
+        return img
+    line(f"step {t} of {n_steps}")
+    row("ring", _RING_NAMES)
+    row("sonar", _levels(steps["sense_sonar"][t]))
+    if "sense_light" in steps:
+        row("light", _levels(steps["sense_light"][t]))
+        row("photo", [f"{v:.2f}" for v in steps["sense_light_intensity"][t]])
+    whiskers = steps["whiskers"][t]
+    line(f"whiskers: left {'touches' if whiskers[0] else 'free'}, right {'touches' if whiskers[1] else 'free'}")
+    winner = int(steps["winner"][t])
+    line(f"DA proposes {ACTION_NAMES[int(steps['da_action'][t])]}", DA_COLOR if winner == 0 else TEXT_COLOR)
+    for k, name in enumerate(recording.components[1:], start=1):
+        active = bool(steps["ri_active"][t, k - 1])
+        proposal = ACTION_NAMES[int(steps["ri_action"][t, k - 1])] if active else "-"
+        line(
+            f"RI {k} {name}: {'active, ' + proposal if active else 'quiet'}",
+            REFLEX_COLOR if winner == k else TEXT_COLOR,
+        )
+    who = recording.components[winner] if winner >= 0 else "stopped"
+    line(f"in control: {who}", REFLEX_COLOR if winner > 0 else DA_COLOR)
+    line(f"action {ACTION_NAMES[int(steps['action'][t])]}   R = {float(steps['reinforcement'][t]):+.2f}")
+    if steps["collided"][t]:
+        line("collision", COLLISION_COLOR)
+    return img
+
+
+def _recording_frame(recording, steps: dict, t: int, cell_px: int) -> Image.Image:
+    poses = steps["poses"]
+    t = min(t, poses.shape[0] - 1)
+    frame = render_frame(
+        recording.walls,
+        poses[:, 0],
+        poses[:, 1],
+        poses[:, 2],
+        t,
+        steps["collided"],
+        steps["winner"],
+        recording.light,
+        cell_px,
+    )
+    out = Image.new("RGB", (frame.width + PANEL_PX, frame.height), CAPTION_BG)
+    out.paste(frame, (0, 0))
+    out.paste(_panel(recording, steps, t, frame.height), (frame.width, 0))
+    return out
+
+
+def _recording_path(recording, steps: dict, cell_px: int) -> Image.Image:
+    poses = steps["poses"]
+    return render_path(
+        recording.walls, poses[:, 0], poses[:, 1], poses[:, 2], steps["collided"], recording.light, cell_px
+    )
+
+
+def check_image_path(path) -> Path:
+    """``path`` as a Path if it names a PNG or a GIF; ValueError naming the format otherwise."""
+    path = Path(path)
+    if path.suffix.lower() not in IMAGE_FORMATS:
+        raise ValueError(f"{path}: unknown image format {path.suffix or '(none)'!r}; use .png or .gif")
+    return path
+
+
+def render_recording(recordings, seed: int, t: int | None = None, cell_px: int = 32) -> Image.Image:
+    """One recorded seed as a picture (figs. 7-5, 7-8): ``t=None`` the whole path with its
+    collisions; else the frame at pose t with the read-out panel of step t (the readings, the
+    DA's proposal, each RI's activation and proposal, who is in control, the action, R).
+    ``recordings``: a :class:`ridax.telemetry.Recording` or several, drawn side by side under
+    their labels (RIDA and no-RI, as fig. 7-8)."""
+    recordings = list(recordings) if isinstance(recordings, (list, tuple)) else [recordings]
+    steps = [r.steps(seed) for r in recordings]
+    cell_px = _check_cell_px(cell_px)
+    if t is None:
+        images = [_recording_path(r, s, cell_px) for r, s in zip(recordings, steps)]
+    else:
+        images = [_recording_frame(r, s, t, cell_px) for r, s in zip(recordings, steps)]
+    if len(images) == 1:
+        return images[0]
+    return side_by_side(images, [f"{r.label}, seed {seed}" for r in recordings])
+
+
+def save_recording(path, recordings, seed: int, cell_px: int = 32, fps: float = 8, max_frames: int = 400) -> Path:
+    """Write one recorded seed of one or more recordings (side by side) to ``path``: a
+    ``.png`` still of the whole path, or a ``.gif`` animation with the read-out panel, one
+    frame per pose (evenly subsampled to ``max_frames``). Written atomically; ValueError (an
+    unknown format, a seed not recorded) before anything is written."""
+    path = check_image_path(path)
+    recordings = list(recordings) if isinstance(recordings, (list, tuple)) else [recordings]
+    n_poses = max(r.steps(seed)["poses"].shape[0] for r in recordings)  # unrecorded seeds fail here
+    if path.suffix.lower() == ".png":
+        img = render_recording(recordings, seed, None, cell_px)
+        return _atomic_save(path, lambda tmp: img.save(tmp, format="PNG"))
+    pal = _palette_image()
+    frames = [
+        render_recording(recordings, seed, int(t), cell_px).quantize(palette=pal, dither=Image.Dither.NONE)
+        for t in frame_indices(n_poses, int(max_frames))
+    ]
+    duration = 10 * max(2, int(round(100.0 / float(fps))))
+
+    def write(tmp):
+        frames[0].save(tmp, format="GIF", save_all=True, append_images=frames[1:], duration=duration, loop=0)
+
+    return _atomic_save(path, write)

@@ -94,7 +94,8 @@ def describe_history(history) -> str:
 
 def _run(config, seeds, steps, learner=None, progress=None, label="", policy_states=None):
     """engine.run, announced through ``progress`` (a callback taking a line; with a true
-    ``bar`` attribute a progress bar shows too) with the memory the results will take."""
+    ``bar`` attribute a progress bar shows too) with the memory the results will take; a
+    ``recorder`` attribute (:class:`ridax.telemetry.Recorder`) records its chosen seeds."""
     if progress is not None:
         engine.check_memory(config, len(seeds), steps)
         need = engine.bytes_per_seed(config, steps) * len(seeds)
@@ -102,7 +103,11 @@ def _run(config, seeds, steps, learner=None, progress=None, label="", policy_sta
             f"running {label or config.name}: {len(seeds)} seeds x {steps} steps (about {human_size(need)} of results)"
         )
     bar = bool(getattr(progress, "bar", False))
-    return engine.run(config, seeds=seeds, steps=steps, learner=learner, policy_states=policy_states, progress=bar)
+    result = engine.run(config, seeds=seeds, steps=steps, learner=learner, policy_states=policy_states, progress=bar)
+    recorder = getattr(progress, "recorder", None)
+    if recorder is not None:
+        recorder.add(label or config.name, config, seeds, steps, learner, policy_states)
+    return result
 
 
 def finite_seeds(results: dict):

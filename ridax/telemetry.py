@@ -143,11 +143,13 @@ def load(path) -> Recording:
     path = Path(path)
     if not path.is_file():
         raise TelemetryError(f"{path}: no such telemetry file")
+    if not zipfile.is_zipfile(path):
+        raise TelemetryError(f"{path}: not a ridax telemetry file (not an .npz archive), or truncated")
     try:
         with np.load(path, allow_pickle=False) as data:
             contents = {name: data[name] for name in data.files}
     except (zipfile.BadZipFile, EOFError, OSError, ValueError) as error:
-        raise TelemetryError(f"{path}: not a ridax telemetry file, or truncated ({error})") from None
+        raise TelemetryError(f"{path}: a truncated or damaged telemetry file ({error})") from None
     try:
         meta = json.loads(str(contents.pop("meta")))
     except (KeyError, json.JSONDecodeError):
@@ -174,3 +176,42 @@ def load(path) -> Recording:
     if walls.ndim != 2:
         raise TelemetryError(f"{path}: walls has shape {walls.shape}, expected [H, W]")
     return Recording(path=path, meta=meta, walls=walls.astype(bool), seeds=seeds.astype(np.uint32), arrays=contents)
+
+
+class Recorder:
+    """Records chosen seeds of the runs it is given: each run's chosen seeds are run again
+    with ``record="telemetry"``, from the same starting DAs. A seed's results do not depend on
+    the seeds run beside it, so its telemetry is the run's own, and the run itself, which
+    records nothing, is not slowed."""
+
+    def __init__(self, seeds):
+        self.seeds = np.unique(np.asarray(seeds, np.int64)).astype(np.uint32)
+        self.recorded: dict = {}  # label -> (config, Result)
+
+    def add(self, label: str, config, run_seeds, steps: int, learner=None, policy_states=None) -> None:
+        import jax
+
+        from ridax import engine
+
+        run_seeds = np.asarray(run_seeds, np.uint32)
+        missing = np.setdiff1d(self.seeds, run_seeds)
+        if missing.size:
+            raise ValueError(f"record: seed {int(missing[0])} is not among the run's seeds")
+        index = np.array([int(np.flatnonzero(run_seeds == s)[0]) for s in self.seeds])
+        pick = lambda tree: None if tree is None else jax.tree.map(lambda a: a[index], tree)  # noqa: E731
+        result = engine.run(
+            config,
+            seeds=run_seeds[index],
+            steps=steps,
+            learner=pick(learner),
+            policy_states=pick(policy_states),
+            record="telemetry",
+        )
+        self.recorded[label] = (config, result)
+
+    def write(self, directory) -> list[Path]:
+        """``LABEL.telemetry.npz`` in ``directory`` for every recorded run."""
+        return [
+            save(Path(directory) / f"{label}.telemetry.npz", config, result, label)
+            for label, (config, result) in self.recorded.items()
+        ]
