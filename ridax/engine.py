@@ -46,6 +46,7 @@ from ridax.worlds.grid.world import GridWorld, Pose
 from ridax.learners.rrnn import RRNN
 
 RECORDS = ("full", "bins", "telemetry")
+BLOCKED_DA_MOVES = ("stay", "turn")
 #: DA input kinds and their widths: the sonar and the light ring one-hot (near/middle/far),
 #: and the sonar's binary "wall within near_within steps" units of vehicle 4 (App. D).
 DA_INPUTS = sensors.INPUT_SIZES
@@ -81,6 +82,9 @@ class VehicleConfig:
         ``start`` is then its first start, and the vehicle stops after the last leg.
       pretrain: ((config, steps), ...) phases the DA is trained on first, inside the same
         compiled program (task 3 starts from a DA trained 200 steps on task 2, 7.6.2).
+      blocked_da_move: what a DA move into a wall does: "stay" keeps the cell and heading
+        (the vehicle can repeat it forever, 7.4.3), "turn" turns in place as a reflex's blocked
+        turn always does (``ridax.readings``, ``blocked_da_move``).
     """
 
     name: str
@@ -101,8 +105,10 @@ class VehicleConfig:
     near_within: int = 3
     protocol: Legs | None = None
     pretrain: tuple = ()
+    blocked_da_move: str = "stay"
 
     def __post_init__(self):
+        _validate.choice("blocked_da_move", self.blocked_da_move, BLOCKED_DA_MOVES)
         if not isinstance(self.arena, arena_lib.Arena):
             raise ValueError(f"arena: expected a ridax.arena.Arena, got {type(self.arena).__name__}")
         if not isinstance(self.learner, core.Learner):
@@ -444,7 +450,8 @@ def make_vehicle(config: VehicleConfig, record_telemetry: bool = False):
         nonfinite_at = jnp.where((state.nonfinite_at < 0) & ~healthy, t1, state.nonfinite_at)
 
         old_pose = pose
-        pose, blocked_move = world.move(pose, action, turn_if_blocked=winner > 0)
+        turn_da = config.blocked_da_move == "turn"
+        pose, blocked_move = world.move(pose, action, turn_if_blocked=(winner > 0) | turn_da)
         pose = jax.tree.map(lambda new, old: jnp.where(healthy, new, old), pose, old_pose)
         collided = (blocked_move | tried_contact) & healthy
         da_reinforcement = jnp.where(

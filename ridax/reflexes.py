@@ -46,6 +46,9 @@ class CollisionState:
 
 
 _LEFT, _RIGHT = ACTIONS.index("L"), ACTIONS.index("R")
+#: The collision RI's turn away (a reading, ``ridax.readings``): App. D's quarter turn (L / R),
+#: or 7.3.1's "turn slightly away" (LF / RF).
+COLLISION_TURNS = {"quarter": (_LEFT, _RIGHT), "slight": (ACTIONS.index("LF"), ACTIONS.index("RF"))}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -55,15 +58,18 @@ class CollisionReflex:
     On whisker contact it overrides the DA with a quarter turn away from the touched side
     (head-on: left or right with probability 1/2) and sends ``reinforcement`` (-1.0). It keeps
     control, repeating that turn, for ``sustain - 1`` further steps, sending 0 while it holds.
+    ``turn="slight"`` turns one heading unit (LF / RF) instead (:data:`COLLISION_TURNS`).
     """
 
     rank: int = 2
     sustain: int = 1
     reinforcement: float = -1.0
     name: str = "collision"
+    turn: str = "quarter"
     n_noise = 1
 
     def __post_init__(self):
+        _validate.choice(f"reflex {self.name}.turn", self.turn, tuple(COLLISION_TURNS))
         _validate.integer(f"reflex {self.name}.rank", self.rank, lo=1)
         _validate.integer(f"reflex {self.name}.sustain", self.sustain, lo=1, hi=10_000)
         _validate.number(f"reflex {self.name}.reinforcement", self.reinforcement, -1e6, 1e6)
@@ -78,7 +84,8 @@ class CollisionReflex:
         left, right = senses["whiskers"][0], senses["whiskers"][1]
         contact = left | right
         turn_right = jnp.where(left & right, u[0] < 0.5, left)
-        reflex_action = jnp.where(turn_right, _RIGHT, _LEFT).astype(jnp.int32)
+        left_turn, right_turn = COLLISION_TURNS[self.turn]
+        reflex_action = jnp.where(turn_right, right_turn, left_turn).astype(jnp.int32)
         holding = state.hold > 0
         fire = contact & ~holding
         proposal = Proposal(

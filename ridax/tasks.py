@@ -1,7 +1,9 @@
 """The thesis's vehicles and tasks (ch. 6, 7; App. D) as configurations.
 
 Each function returns an immutable :class:`ridax.engine.VehicleConfig`; change any field with
-``config.replace(...)``, e.g. ``task1().replace(arena=ridax.arena.load("my_map.txt"))``.
+``config.replace(...)``, e.g. ``task1().replace(arena=ridax.arena.load("my_map.txt"))``. Every
+builder takes ``readings=`` (:class:`ridax.readings.Readings`): the choices the thesis's text
+leaves open, e.g. ``task1(readings=Readings(collision_turn="slight"))``.
 """
 
 from __future__ import annotations
@@ -16,47 +18,69 @@ from ridax.protocols import Legs
 from ridax.learners.base import Forward
 from ridax.learners.perceptron import Perceptron
 from ridax.learners.rrnn import RRNN
+from ridax.readings import Readings
 from ridax.reflexes import CollisionReflex, LightAvoidingReflex, LightSeekingReflex, from_policy
 
 #: The task-0 start, 7.3.3: row 2, column 2, orientation 0.
 THESIS_START = (2, 2, 0)
 
 
-def start_of(arena: arena_lib.Arena) -> tuple[int, int, int]:
+def start_of(arena: arena_lib.Arena, readings: Readings | None = None) -> tuple[int, int, int]:
     """Where a task's vehicle starts on ``arena``: its map's first ``S`` cell (in reading
-    order) at heading 0, or, on a map without one, the thesis's start (2, 2, 0)."""
+    order) at orientation 0, or, on a map without one, the thesis's start (2, 2, 0); the
+    orientation turned into a heading by ``readings.headings``."""
     starts = arena.starts
-    return (*starts[0], 0) if starts else THESIS_START
+    return (readings or Readings()).pose((*starts[0], 0) if starts else THESIS_START)
 
 
-def task0(arena: arena_lib.Arena | None = None, sustain: int = 1, ri: bool = True) -> VehicleConfig:
+def _learner(learner, readings: Readings):
+    return learner or RRNN(feature_rate=float(readings.feature_rate))
+
+
+def _collision(readings: Readings, **kwargs) -> CollisionReflex:
+    return CollisionReflex(turn=readings.collision_turn, **kwargs)
+
+
+def _blocked(readings: Readings, performance: bool = False) -> str:
+    turn = readings.blocked_da_move == "turn" or (performance and readings.blocked_da_move == "turn-in-performance")
+    return "turn" if turn else "stay"
+
+
+def task0(
+    arena: arena_lib.Arena | None = None, sustain: int = 1, ri: bool = True, readings: Readings | None = None
+) -> VehicleConfig:
     """Task 0 (7.3): reflexive avoidance. The collision RI alone over a DA that goes forward.
     ``ri=False``: the same vehicle with no RI, driving into the first wall."""
-    arena = arena or arena_lib.thesis()
+    arena, readings = arena or arena_lib.thesis(), readings or Readings()
     return VehicleConfig(
         name="task0" if ri else "task0-no-ri",
         arena=arena,
         learner=Forward(),
-        reflexes=(CollisionReflex(sustain=sustain),) if ri else (),
-        start=start_of(arena),
+        reflexes=(_collision(readings, sustain=sustain),) if ri else (),
+        start=start_of(arena, readings),
     )
 
 
 def task1(
-    ri: bool = True, arena: arena_lib.Arena | None = None, learner: RRNN | None = None, sustain: int = 1
+    ri: bool = True,
+    arena: arena_lib.Arena | None = None,
+    learner: RRNN | None = None,
+    sustain: int = 1,
+    readings: Readings | None = None,
 ) -> VehicleConfig:
     """Task 1 (7.4): learned avoidance. An RRNN DA on the sonar, with the collision RI.
 
     ``ri=False`` is the thesis's comparison vehicle: the same DA, no RI; a collision still
     gives it -1 (``collision_reinforcement``) but nothing overrides its move.
     """
-    arena = arena or arena_lib.thesis()
+    arena, readings = arena or arena_lib.thesis(), readings or Readings()
     return VehicleConfig(
         name="task1" if ri else "task1-no-ri",
         arena=arena,
-        learner=learner or RRNN(),
-        reflexes=(CollisionReflex(sustain=sustain),) if ri else (),
-        start=start_of(arena),
+        learner=_learner(learner, readings),
+        reflexes=(_collision(readings, sustain=sustain),) if ri else (),
+        start=start_of(arena, readings),
+        blocked_da_move=_blocked(readings),
     )
 
 
@@ -74,9 +98,10 @@ def task2(
     ri: bool = True,
     arena: arena_lib.Arena | None = None,
     learner: RRNN | None = None,
-    leg_steps: int = LEG_STEPS,
-    goal_radius: int = 0,
-    jog: str = "nudge",
+    leg_steps: int | None = None,
+    goal_radius: int | None = None,
+    jog: str | None = None,
+    readings: Readings | None = None,
 ) -> VehicleConfig:
     """Task 2 (7.5): avoid collisions and find the light, over Table 7-1's five legs.
 
@@ -84,18 +109,24 @@ def task2(
     (rank 1) is outranked by the collision RI (rank 2). A leg ends on the light's cell (within
     ``goal_radius``) or after ``leg_steps``. ``ri=False``: the same DA with no RI; it is
     reinforced as the light RI would have reinforced it (a critic) but nothing overrides it.
-    ``jog``: how the light RI moves the vehicle (``ridax.reflexes.JOGS``).
+    ``jog``: how the light RI moves the vehicle (``ridax.reflexes.JOGS``). ``leg_steps``,
+    ``goal_radius`` and ``jog`` default to ``readings`` (``leg_cap``, ``goal_radius``, ``jog``).
     Run it for ``5 * leg_steps`` steps so that every leg can finish.
     """
+    readings = readings or Readings()
+    leg_steps = int(readings.leg_cap) if leg_steps is None else leg_steps
+    goal_radius = int(readings.goal_radius) if goal_radius is None else goal_radius
+    starts = tuple(readings.pose(start) for start in TABLE_7_1_STARTS)
     base = dict(
         arena=arena or arena_lib.thesis(),
-        learner=learner or RRNN(),
+        learner=_learner(learner, readings),
         da_inputs=("sonar", "light"),
-        protocol=Legs(TABLE_7_1_STARTS, leg_steps=leg_steps, goal_radius=goal_radius),
+        protocol=Legs(starts, leg_steps=leg_steps, goal_radius=goal_radius),
+        blocked_da_move=_blocked(readings),
     )
-    light_ri = LightSeekingReflex(rank=1, jog=jog)
+    light_ri = LightSeekingReflex(rank=1, jog=jog or readings.jog, detect=readings.detect)
     if ri:
-        return VehicleConfig(name="task2", reflexes=(light_ri, CollisionReflex(rank=2)), **base)
+        return VehicleConfig(name="task2", reflexes=(light_ri, _collision(readings, rank=2)), **base)
     return VehicleConfig(name="task2-no-ri", shaping=(light_ri,), **base)
 
 
@@ -107,11 +138,12 @@ def task3(
     ri: bool = True,
     arena: arena_lib.Arena | None = None,
     learner: RRNN | None = None,
-    start=(3, 2, 7),
+    start="thesis",
     pretrain_steps: int = TASK3_PRETRAIN_STEPS,
     pretrained_with_ri: bool = True,
-    jog: str = "nudge",
-    reinforce: str = "own-move",
+    jog: str | None = None,
+    reinforce: str | None = None,
+    readings: Readings | None = None,
 ) -> VehicleConfig:
     """Task 3 (7.6): avoid the light and avoid collisions, starting from a task-2 DA.
 
@@ -122,20 +154,37 @@ def task3(
     keeps its own history). ``ri=True``: the light-avoiding RI (rank 1) under the collision
     RI; ``ri=False``: the simple-reinforcement vehicle, reinforced by the light-avoiding policy
     (a critic) with nothing overriding it. ``jog`` and ``reinforce`` choose the RI's readings
-    (``ridax.reflexes.JOGS``, ``ridax.reflexes.AVOID_REINFORCEMENTS``).
+    (``ridax.reflexes.JOGS``, ``ridax.reflexes.AVOID_REINFORCEMENTS``); ``start``: a pose, None
+    (a random free pose per seed) or "thesis" (``readings.task3_start``: (3, 2, 7), task 2's
+    first start, or random). ``jog`` and ``reinforce`` default to ``readings``.
     """
-    arena = arena or arena_lib.thesis()
-    learner = learner or RRNN()
+    arena, readings = arena or arena_lib.thesis(), readings or Readings()
+    learner = _learner(learner, readings)
+    jog, reinforce = jog or readings.jog, reinforce or readings.reinforce
+    if isinstance(start, str) and start == "thesis":
+        start = readings.pose(TABLE_7_1_STARTS[0]) if readings.task3_start == "thesis" else None
     _validate.integer("pretrain_steps", pretrain_steps, lo=0)
     pretrain = (
-        ((task2(ri=pretrained_with_ri, arena=arena, learner=learner, jog=jog), pretrain_steps),)
+        (
+            (
+                task2(ri=pretrained_with_ri, arena=arena, learner=learner, jog=jog, readings=readings),
+                pretrain_steps,
+            ),
+        )
         if pretrain_steps
         else ()
     )
-    base = dict(arena=arena, learner=learner, da_inputs=("sonar", "light"), start=start, pretrain=pretrain)
-    light_ri = LightAvoidingReflex(rank=1, jog=jog, reinforce=reinforce)
+    base = dict(
+        arena=arena,
+        learner=learner,
+        da_inputs=("sonar", "light"),
+        start=start,
+        pretrain=pretrain,
+        blocked_da_move=_blocked(readings),
+    )
+    light_ri = LightAvoidingReflex(rank=1, jog=jog, reinforce=reinforce, detect=readings.detect)
     if ri:
-        return VehicleConfig(name="task3", reflexes=(light_ri, CollisionReflex(rank=2)), **base)
+        return VehicleConfig(name="task3", reflexes=(light_ri, _collision(readings, rank=2)), **base)
     return VehicleConfig(name="task3-no-ri", shaping=(light_ri,), **base)
 
 
@@ -150,6 +199,7 @@ def task4_training(
     teacher_steps: int = TASK4_TEACHER_STEPS,
     taught: bool = True,
     mode: str = "online",
+    readings: Readings | None = None,
 ) -> VehicleConfig:
     """Task 4's training phase (7.7.2): a perceptron DA on the 5 binary "near" sonar inputs,
     taught by an RRNN trained ``teacher_steps`` steps on task 1 and acting as an RI (rank 1,
@@ -157,21 +207,28 @@ def task4_training(
     trained states are given to ``ridax.run(..., policy_states={"teacher": states})`` instead.
     ``taught=False``: the perceptron alone, for comparison. ``mode="offline"``: the perceptron
     collects its training set and learns from it after the phase (App. D); ``"online"`` learns
-    as it goes (fig. 7-16).
+    as it goes (fig. 7-16). ``readings.teacher``: the instructor is trained on task 1 (sonar
+    inputs) or on task 2 (sonar and light, 7.7.1: "the DA created in Test 2 Trial 1"), for
+    ``teacher_steps`` steps.
     """
-    arena = arena or arena_lib.thesis()
+    arena, readings = arena or arena_lib.thesis(), readings or Readings()
     _validate.integer("teacher_steps", teacher_steps, lo=0)
-    if teacher_steps:
-        teacher = from_policy(((task1(arena=arena), teacher_steps),), inputs=("sonar",), rank=1)
+    if readings.teacher == "task2":
+        inputs, lesson = ("sonar", "light"), task2(arena=arena, readings=readings)
     else:
-        teacher = from_policy(learner=RRNN(), inputs=("sonar",), rank=1)
+        inputs, lesson = ("sonar",), task1(arena=arena, readings=readings)
+    if teacher_steps:
+        teacher = from_policy(((lesson, teacher_steps),), inputs=inputs, rank=1)
+    else:
+        teacher = from_policy(learner=lesson.learner, inputs=inputs, rank=1)
     return VehicleConfig(
         name="task4-training" if taught else "task4-untaught",
         arena=arena,
         learner=Perceptron(mode=mode),
         da_inputs=("sonar_near",),
-        reflexes=(teacher, CollisionReflex(rank=2)) if taught else (),
-        start=start_of(arena),
+        reflexes=(teacher, _collision(readings, rank=2)) if taught else (),
+        start=start_of(arena, readings),
+        blocked_da_move=_blocked(readings),
     )
 
 
@@ -181,18 +238,21 @@ def task4(
     teacher_steps: int = TASK4_TEACHER_STEPS,
     taught: bool = True,
     mode: str = "online",
+    readings: Readings | None = None,
 ) -> VehicleConfig:
     """Task 4's performance phase (7.7.3): the perceptron alone, no RI, after ``training_steps``
     of training (:func:`task4_training`) inside the same compiled program. ``taught=False``:
     a perceptron that had no teacher."""
-    training = task4_training(arena, teacher_steps, taught=taught, mode=mode)
+    readings = readings or Readings()
+    training = task4_training(arena, teacher_steps, taught=taught, mode=mode, readings=readings)
     return VehicleConfig(
         name="task4" if taught else "task4-untaught",
         arena=training.arena,
         learner=training.learner,
         da_inputs=training.da_inputs,
-        start=start_of(training.arena),
+        start=start_of(training.arena, readings),
         pretrain=((training, training_steps),),
+        blocked_da_move=_blocked(readings, performance=True),
     )
 
 

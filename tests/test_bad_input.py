@@ -147,7 +147,7 @@ def test_ctrl_c_a_full_disk_and_out_of_memory_are_one_line_and_leave_nothing(tmp
     import ridax.plots
 
     out = tmp_path / "out"
-    argv = ["run", "task0", "--seeds", "2", "--steps", "10", "--out", str(out)]
+    argv = ["run", "task0", "--seeds", "2", "--steps", "10", "--no-progress", "--out", str(out)]
 
     def full_disk(*args, **kwargs):
         raise OSError(errno.ENOSPC, "No space left on device", "collisions_per_10.png")
