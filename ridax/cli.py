@@ -9,6 +9,7 @@ written; output files are written only once every run has finished, each atomica
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import sys
@@ -78,6 +79,14 @@ def _parser() -> argparse.ArgumentParser:
         "--sustain", type=int, default=None, help="task0, task1: steps the collision RI keeps control, default 1"
     )
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
+    run.add_argument(
+        "--reading",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="a reading of the thesis where its text is open (repeatable), e.g. collision_turn=slight; "
+        "see the README's Readings table",
+    )
     run.add_argument(
         "--record",
         default=None,
@@ -159,6 +168,14 @@ def _parser() -> argparse.ArgumentParser:
     )
     cmp.add_argument("--baseline", default=None, help="the variant the others are compared with (default: the first)")
     cmp.add_argument("--no-progress", action="store_true", help="no progress bar")
+    cmp.add_argument(
+        "--reading",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="a reading of the thesis where its text is open (repeatable), e.g. collision_turn=slight; "
+        "see the README's Readings table",
+    )
     cmp.add_argument(
         "--out", default=None, help="directory for report.md, results.csv, results.json and learning_curves.png"
     )
@@ -250,7 +267,11 @@ def _variant_configs(args):
     for label, name in entry.no_ri_variants if args.no_ri else entry.variants:
         variant = tasks.task(name)
         configs.append(
-            (label, variant.config(arena=arena, sustain=args.sustain), variant.thesis_values.get("collisions_per_100"))
+            (
+                label,
+                variant.config(arena=arena, sustain=args.sustain, readings=args.readings),
+                variant.thesis_values.get("collisions_per_100"),
+            )
         )
     return configs
 
@@ -308,6 +329,7 @@ def _write_outputs(out: Path, args, runs, summaries, recorder=None):
         "steps": args.steps,
         "arena": runs[0][1].arena.name,
         "sustain": args.sustain,
+        "readings": dataclasses.asdict(args.readings),
         "versions": {"ridax": ridax.__version__, "jax": jax.__version__},
         "variants": summaries,
     }
@@ -457,12 +479,17 @@ def cmd_light_task(args) -> int:
             )
         path = args.load_da
         load = lambda config: reports.load_da(path, config, seeds)[0]  # noqa: E731
-        loaded_history = reports.load_da(path, reports.REPORTS_CONFIG[args.task](arena), seeds)[1].get("history", [])
+        loaded_history = reports.load_da(path, reports.REPORTS_CONFIG[args.task](arena, args.readings), seeds)[1].get(
+            "history", []
+        )
     elif args.task == "task3":
         loaded_history = [{"task": "task2", "steps": tasks_lib.TASK3_PRETRAIN_STEPS}]
     teacher, teacher_history = None, None
     if args.load_teacher:
-        teacher, metadata = reports.load_da(args.load_teacher, tasks_lib.task1(arena=arena), seeds, "--load-teacher")
+        lesson = tasks_lib.task2 if args.readings.teacher == "task2" else tasks_lib.task1
+        teacher, metadata = reports.load_da(
+            args.load_teacher, lesson(arena=arena, readings=args.readings), seeds, "--load-teacher"
+        )
         teacher_history = metadata.get("history", [])
     kwargs = {"steps": args.steps} if args.task in ("task2", "task3") else {}
     if args.task == "task2" and args.leg_steps is not None:
@@ -470,6 +497,7 @@ def cmd_light_task(args) -> int:
     if args.task == "task4":
         kwargs = {"training_steps": args.steps - args.performance_steps, "performance_steps": args.performance_steps}
     report_kwargs = {"instructor": teacher} if teacher is not None else {}
+    report_kwargs["readings"] = args.readings
     if args.jog is not None:
         kwargs["jog"] = args.jog
     if args.reinforce is not None:
@@ -496,10 +524,11 @@ def cmd_light_task(args) -> int:
         "load_da": args.load_da,
         "load_teacher": args.load_teacher,
         "versions": _versions(),
+        "readings": dataclasses.asdict(args.readings),
         **kwargs,
     }
     if args.save_da:
-        config = reports.REPORTS_CONFIG[args.task](arena)
+        config = reports.REPORTS_CONFIG[args.task](arena, args.readings)
         first_label = next(iter(results))
         history = _history(args, loaded_history)
         reports.save_da(args.save_da, config, results[first_label], history)
@@ -550,6 +579,9 @@ def cmd_run(args) -> int:
     if args.seeds < 1:
         raise UsageError(f"--seeds: must be at least 1, got {args.seeds}")
     args.record = _record_arg(args)
+    from ridax import readings as readings_lib
+
+    args.readings = readings_lib.parse(args.reading)
     if args.no_ri and args.sustain is not None:
         raise UsageError("--sustain: with --no-ri there is no collision RI to keep control")
     if args.sustain is None:
@@ -662,7 +694,10 @@ def cmd_compare(args) -> int:
     else:
         if len(args.tasks) < 2:
             raise UsageError(f"compare: need at least two variants, got {len(args.tasks)} ({args.tasks[0]})")
-        configs = [tasks_lib.get(name) for name in args.tasks]  # unknown names fail here
+        from ridax import readings as readings_lib
+
+        readings = readings_lib.parse(args.reading)
+        configs = [tasks_lib.task(name).config(readings=readings) for name in args.tasks]  # unknown names fail here
         if args.seeds < 2:
             raise UsageError(f"--seeds: need at least 2 seeds to compare, got {args.seeds}")
         if args.steps is None:
@@ -689,7 +724,9 @@ def cmd_compare(args) -> int:
             f"(about {_io.human_size(need)} of results)",
             flush=True,
         )
-        variants = compare_lib.variants_from_run(args.tasks, args.seeds, args.steps, progress=not args.no_progress)
+        variants = compare_lib.variants_from_run(
+            args.tasks, args.seeds, args.steps, progress=not args.no_progress, readings=readings
+        )
         source = "runs"
     report = compare_lib.compare_variants(
         variants,

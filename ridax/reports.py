@@ -13,6 +13,7 @@ import numpy as np
 
 from ridax import checkpoint, engine, tasks
 from ridax._io import human_size
+from ridax.readings import Readings
 from ridax.stats import bootstrap_ci, censored_summary, format_ci, format_quantiles, mean_summary
 
 LIGHT_TASKS = ("task2", "task3", "task4")
@@ -150,14 +151,18 @@ def _finite_or_none(x: float):
     return float(x) if np.isfinite(x) else None
 
 
-def task2_report(seeds, arena, load=None, leg_steps=tasks.LEG_STEPS, jog="nudge", steps=None, progress=None):
+def task2_report(seeds, arena, load=None, leg_steps=None, jog=None, steps=None, progress=None, readings=None):
     """Task 2's report (Table 7-1, fig. 7-12). ``steps``: the run's length, by default every
-    leg's cap (``5 * leg_steps``); legs a shorter run did not finish are left out of the table."""
+    leg's cap (``5 * leg_steps``); legs a shorter run did not finish are left out of the table.
+    ``leg_steps`` and ``jog`` default to ``readings`` (:class:`ridax.readings.Readings`)."""
+    readings = readings or Readings()
     n_legs = len(tasks.TABLE_7_1_STARTS)
+    leg_steps = int(readings.leg_cap) if leg_steps is None else leg_steps
+    jog = jog or readings.jog
     steps = n_legs * leg_steps if steps is None else steps
     vehicles = {
-        "RIDA": tasks.task2(arena=arena, leg_steps=leg_steps, jog=jog),
-        "no-RI": tasks.task2(ri=False, arena=arena, leg_steps=leg_steps, jog=jog),
+        "RIDA": tasks.task2(arena=arena, leg_steps=leg_steps, jog=jog, readings=readings),
+        "no-RI": tasks.task2(ri=False, arena=arena, leg_steps=leg_steps, jog=jog, readings=readings),
     }
     raw = {name: _run(cfg, seeds, steps, load(cfg) if load else None, progress, name) for name, cfg in vehicles.items()}
     results, nonfinite, health = finite_seeds(raw)
@@ -223,11 +228,12 @@ def task3_report(
     arena,
     load=None,
     steps=100,
-    start=(3, 2, 7),
-    jog="nudge",
-    reinforce="own-move",
+    start="thesis",
+    jog=None,
+    reinforce=None,
     own_history=False,
     progress=None,
+    readings=None,
 ):
     """Task 3's report. ``load``: config -> trained DAs to start from instead of the task-2
     pretraining. ``own_history``: the no-RI vehicle starts from a DA trained on task 2
@@ -236,13 +242,16 @@ def task3_report(
         raise ValueError(
             "--load-da: a checkpoint holds one set of task-2 DAs; it cannot give each vehicle its own history"
         )
-    readings = dict(arena=arena, start=start, jog=jog, reinforce=reinforce)
+    readings = readings or Readings()
+    jog, reinforce = jog or readings.jog, reinforce or readings.reinforce
+    options = dict(arena=arena, start=start, jog=jog, reinforce=reinforce, readings=readings)
     if load:  # start from loaded task-2 DAs instead of training them here
-        readings["pretrain_steps"] = 0
+        options["pretrain_steps"] = 0
     vehicles = {
-        "RIDA": tasks.task3(**readings),
-        "no-RI": tasks.task3(ri=False, pretrained_with_ri=not own_history, **readings),
+        "RIDA": tasks.task3(**options),
+        "no-RI": tasks.task3(ri=False, pretrained_with_ri=not own_history, **options),
     }
+    start = vehicles["RIDA"].start
     raw = {name: _run(cfg, seeds, steps, load(cfg) if load else None, progress, name) for name, cfg in vehicles.items()}
     results, nonfinite, health = finite_seeds(raw)
     positive = {name: np.asarray(r.positive_per_bin).sum(1) * 10.0 / steps for name, r in results.items()}
@@ -302,14 +311,20 @@ def task4_report(
     performance_steps=tasks.TASK4_PERFORMANCE_STEPS,
     progress=None,
     instructor=None,
+    readings=None,
 ):
-    """Task 4's report. ``instructor``: trained RRNN states [seeds, ...] (task 1's DA, e.g. loaded)
-    to act as the instructor, instead of training one 500 steps on task 1 in the program."""
-    steps_kw = {"teacher_steps": 0} if instructor is not None else {}
+    """Task 4's report. ``instructor``: trained RRNN states [seeds, ...] (a task-1 or task-2 DA as
+    ``readings.teacher`` says, e.g. loaded) to act as the instructor, instead of training one
+    500 steps in the program."""
+    readings = readings or Readings()
+    steps_kw = {"teacher_steps": 0, "readings": readings} if instructor is not None else {"readings": readings}
     vehicles = {
         "training": (tasks.task4_training(arena=arena, **steps_kw), training_steps),
         "performance": (tasks.task4(arena=arena, training_steps=training_steps, **steps_kw), performance_steps),
-        "untaught": (tasks.task4(arena=arena, training_steps=training_steps, taught=False), performance_steps),
+        "untaught": (
+            tasks.task4(arena=arena, training_steps=training_steps, taught=False, readings=readings),
+            performance_steps,
+        ),
     }
     policy_states = (
         {"training": {"teacher": instructor}, "performance": {"teacher": instructor}} if instructor is not None else {}
@@ -402,7 +417,7 @@ def figures(task: str, results: dict) -> dict:
 REPORTS = {"task2": task2_report, "task3": task3_report, "task4": task4_report}
 #: The config whose DA a task's --save-da writes and --load-da reads.
 REPORTS_CONFIG = {
-    "task2": lambda arena: tasks.task2(arena=arena),
-    "task3": lambda arena: tasks.task3(arena=arena, pretrain_steps=0),
-    "task4": lambda arena: tasks.task4(arena=arena),
+    "task2": lambda arena, readings=None: tasks.task2(arena=arena, readings=readings),
+    "task3": lambda arena, readings=None: tasks.task3(arena=arena, pretrain_steps=0, readings=readings),
+    "task4": lambda arena, readings=None: tasks.task4(arena=arena, readings=readings),
 }
