@@ -179,6 +179,24 @@ def _parser() -> argparse.ArgumentParser:
     cmp.add_argument(
         "--out", default=None, help="directory for report.md, results.csv, results.json and learning_curves.png"
     )
+    rep = sub.add_parser(
+        "reproduce",
+        help="regenerate every table and figure of chapter 7 into one markdown report",
+        description="Run every chapter-7 vehicle over --seeds seeds and write DIR/report.md (each thesis "
+        "number beside the distribution over seeds, each claim with its test, the figures as PNGs, and a "
+        "sensitivity table: every claim under each alternative reading) and DIR/report.json.",
+    )
+    rep.add_argument("--seeds", type=int, default=128, help="seeds 0..N-1, default 128")
+    rep.add_argument("--out", required=True, metavar="DIR", help="the report's folder")
+    rep.add_argument("--no-sensitivity", action="store_true", help="skip the alternative readings (faster)")
+    rep.add_argument("--no-progress", action="store_true", help="no progress lines")
+    rep.add_argument(
+        "--reading",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="a reading to report under instead of the default (repeatable)",
+    )
     play = sub.add_parser(
         "playback",
         help="draw a recorded run (ridax run --record) as a PNG or an animated GIF",
@@ -411,6 +429,33 @@ def _record_arg(args) -> list[int] | None:
             raise UsageError(f"--record: seed {seed} is not run (--seeds {args.seeds} runs seeds 0..{args.seeds - 1})")
         seeds.append(seed)
     return seeds
+
+
+def cmd_reproduce(args) -> int:
+    import time
+
+    from ridax import readings as readings_lib, reproduce
+
+    if args.seeds < 8:
+        raise UsageError(f"--seeds: the claims' tests need at least 8 seeds, got {args.seeds}")
+    readings = readings_lib.parse(args.reading)
+    started = time.perf_counter()
+
+    def progress(message: str) -> None:
+        if not args.no_progress:
+            print(f"  [{time.perf_counter() - started:5.0f} s] {message}", file=sys.stderr, flush=True)
+
+    print(f"ridax reproduce: chapter 7 over {args.seeds} seeds into {args.out}", flush=True)
+    measured, rows = reproduce.write_report(
+        args.out, seeds=args.seeds, readings=readings, progress=progress, with_sensitivity=not args.no_sensitivity
+    )
+    holding = sum(c["holds"] for c in measured["claims"])
+    print(
+        f"{holding} of {len(measured['claims'])} claims hold; objective {measured['objective']:.3f}; "
+        f"{len(rows)} alternative readings measured; wrote {args.out}/report.md, report.json and "
+        f"{len(reproduce.FIGURES)} figures ({time.perf_counter() - started:.0f} s)"
+    )
+    return 0
 
 
 def cmd_playback(args) -> int:
@@ -873,6 +918,7 @@ def main(argv=None) -> int:
             "sweep": cmd_sweep,
             "walker": cmd_walker,
             "playback": cmd_playback,
+            "reproduce": cmd_reproduce,
         }
         return commands[args.command](args)
     except ValueError as error:  # configuration and input errors, raised before compiling

@@ -1,0 +1,105 @@
+"""Choose the readings' defaults on every chapter-7 task at once, on calibration seeds.
+
+    python scripts/choose_readings.py --seeds 128 --first-seed 10000
+
+The objective (``ridax.reproduce.objective``: the mean log distance of ridax's medians from the
+thesis's numbers plus the share of its qualitative claims that fail) is minimised by coordinate
+descent: each reading in turn takes the choice that scores best with the others held, until a
+whole pass changes nothing. Readings the text decides are held at the text's choice. The seeds
+(10000 on) are disjoint from those the README and ``ridax reproduce`` report (0 on). Writes every
+evaluation, the chosen set and the runners-up to scripts/results/choose_readings.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ridax import reproduce
+from ridax.readings import READINGS, Readings
+
+#: Readings the thesis's text decides, held at its choice (7.7.1: "the DA created in Test 2 Trial 1").
+TEXT_DECIDES = {"teacher": "task2"}
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--seeds", type=int, default=128)
+    parser.add_argument("--first-seed", type=int, default=10_000)
+    parser.add_argument("--passes", type=int, default=2)
+    parser.add_argument("--out", default=str(Path(__file__).parent / "results" / "choose_readings.json"))
+    args = parser.parse_args(argv)
+    seeds = np.arange(args.first_seed, args.first_seed + args.seeds, dtype=np.uint32)
+    started = time.perf_counter()
+    current = Readings(**TEXT_DECIDES)
+    results = reproduce.run_vehicles(seeds, current)
+    measured = reproduce.measures(results, current)
+    evaluations = [_row(current, measured)]
+    print(f"start {current.changed()}: objective {measured['objective']:.3f}", flush=True)
+    # the heading conventions that face every thesis start toward a free cell
+    headings = [Readings().headings] + [c for n, c in reproduce.alternatives() if n == "headings"]
+    for sweep in range(args.passes):
+        changed = False
+        for name, reading in READINGS.items():
+            if name in TEXT_DECIDES:
+                continue
+            options = headings if name == "headings" else list(reading.choices)
+            best = (measured["objective"], getattr(current, name), results, measured)
+            for choice in options:
+                if choice == getattr(current, name):
+                    continue
+                candidate = current.replace(**{name: choice})
+                rerun = reproduce.run_vehicles(seeds, candidate, keys=reproduce.affected(name))
+                trial = {**results, **rerun}
+                scored = reproduce.measures(trial, candidate)
+                evaluations.append(_row(candidate, scored))
+                print(
+                    f"pass {sweep + 1} {name}={choice}: objective {scored['objective']:.3f} "
+                    f"({time.perf_counter() - started:.0f} s)",
+                    flush=True,
+                )
+                if scored["objective"] < best[0] - 1e-9:
+                    best = (scored["objective"], choice, trial, scored)
+            if best[1] != getattr(current, name):
+                current = current.replace(**{name: best[1]})
+                results, measured = best[2], best[3]
+                changed = True
+                print(f"  -> {name}={best[1]} (objective {measured['objective']:.3f})", flush=True)
+        if not changed:
+            break
+    ranked = sorted(
+        {json.dumps(e["readings"], sort_keys=True): e for e in evaluations}.values(), key=lambda e: e["objective"]
+    )
+    out = {
+        "seeds": [int(seeds[0]), int(seeds[-1])],
+        "objective": "mean |log((1 + median) / (1 + thesis))| over the thesis's numbers + share of claims failing",
+        "text_decides": TEXT_DECIDES,
+        "chosen": current.changed(),
+        "chosen_objective": measured["objective"],
+        "runners_up": ranked[:6],
+        "evaluations": evaluations,
+        "seconds": round(time.perf_counter() - started, 1),
+    }
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.out).write_text(json.dumps(reproduce._json(out), indent=2) + "\n")
+    print(f"chosen: {current.changed()} objective {measured['objective']:.3f}; wrote {args.out}")
+    return 0
+
+
+def _row(readings: Readings, measured: dict) -> dict:
+    return {
+        "readings": readings.changed(),
+        "objective": measured["objective"],
+        "claims_holding": sum(c["holds"] for c in measured["claims"]),
+        "claims": len(measured["claims"]),
+        "medians": [round(n["median"], 3) for n in measured["numbers"]],
+    }
+
+
+if __name__ == "__main__":
+    sys.exit(main())
