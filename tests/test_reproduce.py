@@ -1,0 +1,95 @@
+"""ridax reproduce (ridax.reproduce): one report with every chapter-7 number, claim and figure."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from ridax import reproduce
+from ridax.cli import main
+from ridax.readings import Readings
+
+SEEDS = 8
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory):
+    """The report at 8 seeds, its sensitivity cut to one cheap alternative (a task-2 reading)."""
+    out = tmp_path_factory.mktemp("report") / "r"
+    original = reproduce.alternatives
+    reproduce.alternatives = lambda: [("goal_radius", "1")]
+    try:
+        code = main(["reproduce", "--seeds", str(SEEDS), "--out", str(out), "--no-progress"])
+    finally:
+        reproduce.alternatives = original
+    assert code == 0
+    return out, (out / "report.md").read_text(), json.loads((out / "report.json").read_text())
+
+
+def test_the_report_lists_every_figure_and_table_it_promises(report):
+    out, markdown, data = report
+    for name in reproduce.FIGURES:
+        assert f"]({name})" in markdown, name
+        with Image.open(out / name) as im:
+            assert im.size[0] > 200 and len(im.convert("RGB").getcolors(1 << 20)) > 2  # not blank
+    for section in ("## The thesis's numbers", "## The thesis's claims", "## Figures", "## Sensitivity"):
+        assert section in markdown
+    for leg in range(1, 6):  # Table 7-1, both vehicles
+        assert f"Table 7-1 leg {leg}" in markdown
+    assert "goal_radius=1" in markdown and data["sensitivity"][0]["reading"] == "goal_radius"
+    names = [n["name"] for n in data["measures"]["numbers"]]
+    assert len(names) == 17 and sum("Table 7-1" in n for n in names) == 10
+    assert len(data["measures"]["claims"]) == 11
+
+
+def test_each_number_gives_the_distribution_and_the_share_as_good_as_the_thesis(report):
+    _, _, data = report
+    for number in data["measures"]["numbers"]:
+        if number["as_good_as_thesis"] is None:  # the task-3 ratio: a ratio of means with its CI
+            assert number["summary"]["ratio_of_means"][1] <= number["median"] <= number["summary"]["ratio_of_means"][2]
+            continue
+        share = number["as_good_as_thesis"]
+        assert 0 <= share["ci95"][0] <= share["share"] <= share["ci95"][1] <= 1 and share["n"] == SEEDS
+        if "Table 7-1" in number["name"]:  # capped legs are censored, never averaged
+            assert "observed" in number["summary"] and "mean" not in number["summary"]
+
+
+def test_the_sensitivity_row_reruns_only_what_the_reading_changes(report):
+    _, _, data = report
+    base, (row,) = data["measures"], data["sensitivity"]
+    assert row["readings"]["goal_radius"] == "1"
+    for mine, theirs in zip(base["numbers"], row["numbers"]):
+        if "Table 7-1" not in mine["name"]:
+            assert mine["median"] == theirs["median"], mine["name"]  # the other tasks are the base run's
+
+
+def test_the_objective_is_the_documented_formula():
+    measured = {
+        "numbers": [{"distance": abs(np.log(11 / 12))}, {"distance": 0.0}],
+        "claims": [{"holds": True}, {"holds": False}, {"holds": True}, {"holds": True}],
+    }
+    assert reproduce.objective(measured) == pytest.approx(np.mean([abs(np.log(11 / 12)), 0.0]) + 0.25)
+
+
+def test_alternatives_cover_every_reading_but_only_heading_conventions_that_face_free_cells():
+    alternatives = reproduce.alternatives()
+    names = {name for name, _ in alternatives}
+    assert names == set(reproduce.READINGS)
+    headings = [c for n, c in alternatives if n == "headings"]
+    assert len(headings) == 5 and Readings().headings not in headings
+
+
+@pytest.mark.parametrize(
+    "argv,words",
+    [
+        (["--seeds", "3"], "at least 8 seeds"),
+        (["--reading", "nope=1"], "unknown reading"),
+    ],
+)
+def test_reproduce_bad_input_is_one_line(tmp_path, capsys, argv, words):
+    assert main(["reproduce", *argv, "--out", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err
+    assert words in err and len(err.strip().splitlines()) == 1 and not (tmp_path / "r").exists()
