@@ -175,9 +175,16 @@ class VehicleConfig:
         _validate.integer("bin_steps", self.bin_steps, lo=1)
 
     def replace(self, **changes) -> "VehicleConfig":
+        """A copy with ``changes``. A new ``arena`` without a new ``start`` moves a start that was
+        the old map's start cell (its ``S``, or (2, 2)) to the new map's, keeping the heading, so
+        ``task1().replace(arena=my_map)`` starts on my_map's ``S``."""
         protocol = changes.get("protocol", self.protocol)
         if "start" in changes and protocol is not None:
             raise ValueError("start: a legs protocol starts each leg at its own start; change protocol.starts")
+        new_arena = changes.get("arena")
+        if isinstance(new_arena, arena_lib.Arena) and "start" not in changes and protocol is None:
+            if self.start is not None and tuple(self.start[:2]) == self.arena.start_cell:
+                changes["start"] = (*new_arena.start_cell, self.start[2])
         return dataclasses.replace(self, **changes)
 
     @property

@@ -29,8 +29,7 @@ def start_of(arena: arena_lib.Arena, readings: Readings | None = None) -> tuple[
     """Where a task's vehicle starts on ``arena``: its map's first ``S`` cell (in reading
     order) at orientation 0, or, on a map without one, the thesis's start (2, 2, 0); the
     orientation turned into a heading by ``readings.headings``."""
-    starts = arena.starts
-    return (readings or Readings()).pose((*starts[0], 0) if starts else THESIS_START)
+    return (readings or Readings()).pose((*arena.start_cell, 0))
 
 
 def _learner(learner, readings: Readings):

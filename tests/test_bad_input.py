@@ -181,3 +181,13 @@ def test_out_holding_another_tasks_outputs_is_refused_and_the_same_task_rewrites
     assert sorted(p.name for p in out.iterdir()) == before
     assert cli.main(["run", "task0", "--seeds", "3", "--steps", "10", "--out", str(out)]) == 0  # the same task
     assert json.loads((out / "summary.json").read_text())["seeds"] == 3
+
+
+def test_replacing_the_arena_moves_the_start_to_the_new_maps_S():
+    """task1().replace(arena=...) starts on the new map's S, as task1(arena=...) does."""
+    my_map = ridax.arena.from_ascii("#.....\n..S...\n......\n......\n")
+    assert tasks.task1().replace(arena=my_map).start == tasks.task1(arena=my_map).start == (1, 2, 0)
+    plain = ridax.arena.from_ascii("......\n......\n......\n......\n")
+    assert tasks.task1(arena=my_map).replace(arena=plain).start == (2, 2, 0)  # no S: the thesis's cell
+    moved = tasks.task1().replace(start=(3, 3, 4))
+    assert moved.replace(arena=plain).start == (3, 3, 4)  # a start the user chose stays

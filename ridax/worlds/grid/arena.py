@@ -77,6 +77,11 @@ class Arena:
         """(row, col) of every ``S`` cell, in reading order."""
         return self._cells("S")
 
+    @property
+    def start_cell(self) -> tuple[int, int]:
+        """Where a task starts on this map: its first ``S`` cell, or the thesis's (2, 2) (7.3.3)."""
+        return self.starts[0] if self.starts else (2, 2)
+
     def _cells(self, char: str) -> tuple[tuple[int, int], ...]:
         return tuple((r, c) for r, line in enumerate(self.rows) for c, ch in enumerate(line) if ch == char)
 
