@@ -189,6 +189,12 @@ def _parser() -> argparse.ArgumentParser:
     rep.add_argument("--seeds", type=int, default=128, help="seeds 0..N-1, default 128")
     rep.add_argument("--out", required=True, metavar="DIR", help="the report's folder")
     rep.add_argument("--no-sensitivity", action="store_true", help="skip the alternative readings (faster)")
+    rep.add_argument(
+        "--walker-seeds",
+        type=int,
+        default=1,
+        help="seeds per driver of the walker's Tables 5-1..5-5, default 1 (4 walkers a strategy); 0 leaves it out",
+    )
     rep.add_argument("--no-progress", action="store_true", help="no progress lines")
     rep.add_argument(
         "--reading",
@@ -438,6 +444,8 @@ def cmd_reproduce(args) -> int:
 
     if args.seeds < 8:
         raise UsageError(f"--seeds: the claims' tests need at least 8 seeds, got {args.seeds}")
+    if args.walker_seeds < 0:
+        raise UsageError(f"--walker-seeds: must be 0 or more, got {args.walker_seeds}")
     readings = readings_lib.parse(args.reading)
     started = time.perf_counter()
 
@@ -447,7 +455,12 @@ def cmd_reproduce(args) -> int:
 
     print(f"ridax reproduce: chapter 7 over {args.seeds} seeds into {args.out}", flush=True)
     measured, rows = reproduce.write_report(
-        args.out, seeds=args.seeds, readings=readings, progress=progress, with_sensitivity=not args.no_sensitivity
+        args.out,
+        seeds=args.seeds,
+        readings=readings,
+        progress=progress,
+        with_sensitivity=not args.no_sensitivity,
+        walker_seeds=args.walker_seeds,
     )
     holding = sum(c["holds"] for c in measured["claims"])
     print(

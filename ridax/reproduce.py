@@ -332,23 +332,73 @@ def _json(obj):
     return obj
 
 
-def report_json(measured: dict, rows: list[dict]) -> str:
-    return json.dumps(_json({"measures": measured, "sensitivity": rows}), indent=2, allow_nan=False)
+def report_json(measured: dict, rows: list[dict], walker: dict | None = None) -> str:
+    data = {"measures": measured, "sensitivity": rows, "walker": walker}
+    return json.dumps(_json(data), indent=2, allow_nan=False)
 
 
-def write_report(out, seeds=64, readings: Readings | None = None, progress=None, with_sensitivity: bool = True):
+def walker_markdown(walker: dict) -> str:
+    """Tables 5-1 to 5-5 as markdown: each strategy's means [95 % CI] beside the thesis's mean
+    over its four drivers, and the thesis's ordering claims with their paired tests."""
+    rows = walker["rows"]
+    n = next(iter(rows.values()))["n"]
+    lines = [
+        "",
+        "## Tables 5-1 to 5-5: the walker",
+        "",
+        f"Each strategy over {n} walkers (4 simulated drivers x {n // 4} seeds, 90 s), mean [95 % CI] / the "
+        "thesis's mean over its 4 drivers.",
+        "",
+        "| strategy | whisker touches | collisions | time (s) | finished |",
+        "|---|---|---|---|---|",
+    ]
+    for s, row in rows.items():
+        cells = []
+        for m in ("sensor_contacts", "collisions", "time_s"):
+            thesis = row[m]["thesis_mean"]
+            ours = stats.format_ci(row[m]["mean"], row[m]["ci95"], 1, n=row[m].get("n"))
+            cells.append(f"{ours} / {'n/a' if thesis is None else f'{thesis:.1f}'}")
+        lines.append(f"| {s} {row['name']} | " + " | ".join(cells) + f" | {row['finished']:.0%} |")
+    lines += ["", "| the thesis's ordering (5.3.5, 5.3.6) | holds here (means) | paired Wilcoxon p |", "|---|---|---|"]
+    for c in walker["claims"]:
+        means = f"{c['means'][0]:.1f} vs {c['means'][1]:.1f}"
+        lines.append(f"| {c['claim']} | {'yes' if c['holds'] else '**no**'} ({means}) | {c['p']:.3g} |")
+    return "\n".join(lines) + "\n"
+
+
+def walker_tables(seeds_per_driver: int = 1, progress=None) -> dict:
+    """Tables 5-1 to 5-5 (the walker, 5.3): every whisker strategy with the 4 simulated drivers
+    x ``seeds_per_driver`` seeds, 90 s trials: {"rows": experiment.table, "claims": ordering}."""
+    from ridax.worlds.walker import experiment
+
+    if progress is not None:
+        progress(f"walker: 5 strategies x 4 drivers x {seeds_per_driver} seeds, 90 s trials")
+    results = experiment.run_trials(drivers=4, seeds=seeds_per_driver, progress=False, keep_paths=False)
+    return {"rows": experiment.table(results), "claims": experiment.ordering(results)}
+
+
+def write_report(
+    out,
+    seeds=64,
+    readings: Readings | None = None,
+    progress=None,
+    with_sensitivity: bool = True,
+    walker_seeds: int = 1,
+):
     """Run everything and write ``out/report.md``, ``out/report.json`` and the figures' PNGs
-    (staged, so a failure leaves ``out`` as it was). Returns the measures."""
+    (staged, so a failure leaves ``out`` as it was). ``walker_seeds``: seeds per driver of the
+    walker's Tables 5-1 to 5-5 (0: leave the walker out). Returns (measures, sensitivity rows)."""
     from ridax import _io
 
     readings = readings or Readings()
     measured, results = evaluate(seeds, readings, progress)
     rows = sensitivity(seeds, readings, results, progress) if with_sensitivity else []
+    walker = walker_tables(walker_seeds, progress) if walker_seeds else None
     with _io.staged_directory(Path(out)) as stage:
         pictures = _figures(stage, results, readings)
-        markdown = _markdown(measured, rows, pictures, seeds)
+        markdown = _markdown(measured, rows, pictures, seeds) + (walker_markdown(walker) if walker else "")
         _io.atomic_write(stage / "report.md", lambda f: f.write(markdown.encode()))
-        _io.atomic_write(stage / "report.json", lambda f: f.write(report_json(measured, rows).encode()))
+        _io.atomic_write(stage / "report.json", lambda f: f.write(report_json(measured, rows, walker).encode()))
     return measured, rows
 
 

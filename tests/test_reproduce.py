@@ -22,7 +22,7 @@ def report(tmp_path_factory):
     original = reproduce.alternatives
     reproduce.alternatives = lambda: [("goal_radius", "1")]
     try:
-        code = main(["reproduce", "--seeds", str(SEEDS), "--out", str(out), "--no-progress"])
+        code = main(["reproduce", "--seeds", str(SEEDS), "--out", str(out), "--no-progress", "--walker-seeds", "0"])
     finally:
         reproduce.alternatives = original
     assert code == 0
@@ -93,3 +93,19 @@ def test_reproduce_bad_input_is_one_line(tmp_path, capsys, argv, words):
     assert main(["reproduce", *argv, "--out", str(tmp_path / "r")]) == 2
     err = capsys.readouterr().err
     assert words in err and len(err.strip().splitlines()) == 1 and not (tmp_path / "r").exists()
+
+
+def test_the_walker_tables_sit_beside_the_thesis_with_their_claims():
+    """Tables 5-1..5-5 as markdown, from the walker experiment's table and ordering (a synthetic
+    run here; tests/test_walker.py runs the walker itself)."""
+    from ridax.worlds.walker import experiment
+
+    rng = np.random.default_rng(0)
+    shape = (5, 4, 1)
+    fake = {m: rng.uniform(1, 30, shape) for m in ("sensor_contacts", "collisions", "time_s")}
+    fake.update(finished=np.ones(shape, bool), fell=np.zeros(shape, bool), strategies=np.arange(1, 6))
+    markdown = reproduce.walker_markdown({"rows": experiment.table(fake), "claims": experiment.ordering(fake)})
+    assert "## Tables 5-1 to 5-5: the walker" in markdown
+    for s in range(1, 6):
+        assert f"| {s} {experiment.NAMES[s]} |" in markdown
+    assert "strategy 4 has fewer collisions than 1" in markdown and "/ 11.2" in markdown  # thesis: (7+11+15+12)/4
