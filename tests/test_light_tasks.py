@@ -78,10 +78,13 @@ def test_the_taught_perceptron_collides_less_than_an_untaught_one():
 
 
 def test_a_given_trained_da_teaches_as_well():
-    """Item 6: any trained DA can be the instructor, here task 1's DAs from an earlier run."""
+    """Item 6: any trained DA can be the instructor, here task 1's DAs from an earlier run (the
+    teacher reading names the instructor's inputs: task 1's sonar)."""
+    from ridax.readings import Readings
+
     teacher = ridax.run(tasks.task1(), seeds=SEEDS, steps=tasks.TASK4_TEACHER_STEPS, record="bins").final.learner
     taught = ridax.run(
-        tasks.task4(teacher_steps=0),
+        tasks.task4(teacher_steps=0, readings=Readings(teacher="task1")),
         seeds=SEEDS,
         steps=tasks.TASK4_PERFORMANCE_STEPS,
         record="bins",
