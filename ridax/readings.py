@@ -49,7 +49,7 @@ READINGS = {
         Reading(
             "headings",
             HEADING_CONVENTIONS,
-            "W-cw",
+            "S-ccw",
             ("task0", "task1", "task2", "task3", "task4"),
             "how the thesis's orientations 0..7 map onto the grid: the direction of orientation 0 and the sense of +1; "
             "it turns the quoted start poses (2,2,0), (3,2,7), (2,7,2), ...",
@@ -77,7 +77,7 @@ READINGS = {
         Reading(
             "goal_radius",
             ("0", "1"),
-            "0",
+            "1",
             ("task2",),
             "a task-2 leg ends on the light's cell (0) or on a cell next to it (1)",
             '7.5.3: "Once the light was found the vehicle was placed at ..."',
@@ -130,7 +130,7 @@ READINGS = {
         Reading(
             "feature_rate",
             ("0.01", "0.03", "0.05"),
-            "0.01",
+            "0.05",
             ("task1", "task2", "task3", "task4"),
             "the RRNN's feature-detector learning rate alpha",
             'App. C: only "0 <= alpha <= 1"',

@@ -84,6 +84,20 @@ def _fell(first: np.ndarray, last: np.ndarray) -> dict:
     return {"p_value": float(p), "first_mean": float(np.mean(first)), "last_mean": float(np.mean(last))}
 
 
+def running_quarters(result, per_bin: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each seed's mean of ``per_bin`` [S, B] over the first and the last quarter of the bins in
+    which its vehicle still ran (a legs protocol's vehicle stops after its last leg, and the
+    bins after that count for no component): [S] each."""
+    running = np.asarray(result.control_per_bin).sum(-1) > 0
+    per_bin = np.asarray(per_bin, float)
+    first, last = np.zeros(len(per_bin)), np.zeros(len(per_bin))
+    for i, (row, ran) in enumerate(zip(per_bin, running)):
+        bins = row[ran] if ran.any() else row[:1]
+        quarter = max(len(bins) // 4, 1)
+        first[i], last[i] = bins[:quarter].mean(), bins[-quarter:].mean()
+    return first, last
+
+
 def _better(x: np.ndarray, y: np.ndarray) -> dict:
     """x lower than y in the mean (one-sided Welch t, ``p_value``), with the rank view beside it:
     the probability that a single seed of x beats one of y [95 % CI] and its Mann-Whitney p."""
@@ -198,11 +212,8 @@ def measures(results: dict, readings: Readings) -> dict:
         )
     )
     rida2 = res["task2"]
-    activations = np.asarray(rida2.overrides_per_bin)[:, :, 1].astype(float)
-    positive = np.asarray(rida2.positive_per_bin).astype(float)
-    quarter = max(activations.shape[1] // 4, 1)
-    fall = _fell(activations[:, :quarter].mean(1), activations[:, -quarter:].mean(1))
-    fall["positive_last_quarter"] = float(positive[:, -quarter:].mean())
+    fall = _fell(*running_quarters(rida2, np.asarray(rida2.overrides_per_bin)[:, :, 1]))
+    fall["positive_last_quarter"] = float(running_quarters(rida2, np.asarray(rida2.positive_per_bin))[1].mean())
     claims.append(
         _claim(
             "fig. 7-12: light-RI activations fall while positive reinforcement goes on",

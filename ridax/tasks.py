@@ -213,6 +213,11 @@ def task4_training(
     arena, readings = arena or arena_lib.thesis(), readings or Readings()
     _validate.integer("teacher_steps", teacher_steps, lo=0)
     if readings.teacher == "task2":
+        if arena.light is None:
+            raise ValueError(
+                f"teacher: task 4's instructor is trained on task 2 (7.7.1), which needs a light, and arena "
+                f"{arena.name!r} has none; give a map with an 'L', or the reading teacher=task1"
+            )
         inputs, lesson = ("sonar", "light"), task2(arena=arena, readings=readings)
     else:
         inputs, lesson = ("sonar",), task1(arena=arena, readings=readings)

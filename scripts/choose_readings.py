@@ -23,15 +23,21 @@ import numpy as np
 from ridax import reproduce
 from ridax.readings import READINGS, Readings
 
-#: Readings the thesis's text decides, held at its choice (7.7.1: "the DA created in Test 2 Trial 1").
-TEXT_DECIDES = {"teacher": "task2"}
+#: Readings the thesis's main text decides, held at its choice: 7.7.1 "the DA created in Test 2
+#: Trial 1" (teacher); 7.5.2 "if the DA persists in attempting to move away from the light it can
+#: since the RI only jogs the vehicle controls" (jog: nudge, which lets the DA's own move stand);
+#: 7.6.2 "to punish a DA which attempts to move towards it of its own accord. Positive
+#: reinforcement is employed if the vehicle moves away from detected light on its own" (reinforce:
+#: the DA's own move, not the light's change whoever moved).
+TEXT_DECIDES = {"teacher": "task2", "jog": "nudge", "reinforce": "own-move"}
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--seeds", type=int, default=128)
     parser.add_argument("--first-seed", type=int, default=10_000)
-    parser.add_argument("--passes", type=int, default=2)
+    parser.add_argument("--passes", type=int, default=4)
+    parser.add_argument("--check-first-seed", type=int, default=20_000, help="a second calibration block")
     parser.add_argument("--out", default=str(Path(__file__).parent / "results" / "choose_readings.json"))
     args = parser.parse_args(argv)
     seeds = np.arange(args.first_seed, args.first_seed + args.seeds, dtype=np.uint32)
@@ -72,6 +78,12 @@ def main(argv=None) -> int:
                 print(f"  -> {name}={best[1]} (objective {measured['objective']:.3f})", flush=True)
         if not changed:
             break
+    # the objective's noise: the start and the chosen sets on a second, disjoint calibration block
+    check_seeds = np.arange(args.check_first_seed, args.check_first_seed + args.seeds, dtype=np.uint32)
+    check = {}
+    for label, readings in (("start", Readings(**TEXT_DECIDES)), ("chosen", current)):
+        check[label] = reproduce.measures(reproduce.run_vehicles(check_seeds, readings), readings)["objective"]
+        print(f"check on seeds {check_seeds[0]}..: {label} {check[label]:.3f}", flush=True)
     ranked = sorted(
         {json.dumps(e["readings"], sort_keys=True): e for e in evaluations}.values(), key=lambda e: e["objective"]
     )
@@ -81,6 +93,8 @@ def main(argv=None) -> int:
         "text_decides": TEXT_DECIDES,
         "chosen": current.changed(),
         "chosen_objective": measured["objective"],
+        "check_seeds": [int(check_seeds[0]), int(check_seeds[-1])],
+        "check_objective": check,
         "runners_up": ranked[:6],
         "evaluations": evaluations,
         "seconds": round(time.perf_counter() - started, 1),

@@ -79,11 +79,16 @@ def test_a_maps_s_is_the_start(tmp_path, capsys):
     path = tmp_path / "s.txt"
     path.write_text("#######\n#.....#\n#...S.#\n#.....#\n#######\n")
     arena = arena_lib.load(str(path))
-    for name in ("task0", "task1", "task4"):
-        assert tasks.task(name).config(arena=arena).start == (2, 4, 0), name
-    assert tasks.get("task1").start == (2, 2, 0)  # the thesis's map has no S: the thesis's start
+    from ridax.readings import Readings
+
+    heading = Readings().pose((0, 0, 0))[2]  # the thesis's orientation 0, by the heading convention
+    for name in ("task0", "task1", "task4"):  # a map without a light: task 4's instructor learns task 1
+        assert tasks.task(name).config(arena=arena, readings=Readings(teacher="task1")).start == (2, 4, heading), name
+    with pytest.raises(ValueError, match="needs a light"):
+        tasks.task4(arena=arena)
+    assert tasks.get("task1").start == (2, 2, heading)  # the thesis's map has no S: the thesis's start
     result = ridax.run(tasks.task("task1").config(arena=arena), seeds=2, steps=3, record="full")
-    assert [tuple(p) for p in result.poses[:, 0].tolist()] == [(2, 4, 0), (2, 4, 0)]
+    assert [tuple(p) for p in result.poses[:, 0].tolist()] == [(2, 4, heading), (2, 4, heading)]
 
 
 def test_a_sweep_grid_with_a_repeated_value_is_refused(tmp_path, capsys):
@@ -185,9 +190,12 @@ def test_out_holding_another_tasks_outputs_is_refused_and_the_same_task_rewrites
 
 def test_replacing_the_arena_moves_the_start_to_the_new_maps_S():
     """task1().replace(arena=...) starts on the new map's S, as task1(arena=...) does."""
+    from ridax.readings import Readings
+
+    heading = Readings().pose((0, 0, 0))[2]
     my_map = ridax.arena.from_ascii("#.....\n..S...\n......\n......\n")
-    assert tasks.task1().replace(arena=my_map).start == tasks.task1(arena=my_map).start == (1, 2, 0)
+    assert tasks.task1().replace(arena=my_map).start == tasks.task1(arena=my_map).start == (1, 2, heading)
     plain = ridax.arena.from_ascii("......\n......\n......\n......\n")
-    assert tasks.task1(arena=my_map).replace(arena=plain).start == (2, 2, 0)  # no S: the thesis's cell
+    assert tasks.task1(arena=my_map).replace(arena=plain).start == (2, 2, heading)  # no S: the thesis's cell
     moved = tasks.task1().replace(start=(3, 3, 4))
     assert moved.replace(arena=plain).start == (3, 3, 4)  # a start the user chose stays

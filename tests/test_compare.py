@@ -389,7 +389,8 @@ def test_a_failed_write_never_discards_the_computed_comparison(tmp_path, monkeyp
     monkeypatch.setattr(compare_lib, "atomic_write", full_disk)
     monkeypatch.setattr("ridax.plots.atomic_write", full_disk, raising=False)
     out = tmp_path / "cmp"
-    rc = main(["compare", "task0", "task1", "--seeds", "4", "--steps", "20", "--reps", "20", "--out", str(out)])
+    argv = ["compare", "task0", "task1", "--seeds", "4", "--steps", "20", "--reps", "20", "--no-progress"]
+    rc = main([*argv, "--out", str(out)])
     captured = capsys.readouterr()
     assert rc == 2
     assert "steps_to_criterion" in captured.out or "total" in captured.out  # the table came first

@@ -34,9 +34,15 @@ def test_rida_collides_less_per_step(task2_results):
     assert stats.mannwhitneyu(rate[True], rate[False], alternative="less").pvalue < 0.01
 
 
-def test_light_ri_activations_fall_while_positive_reinforcement_goes_on(task2_results):
-    """Fig. 7-12: the light RI's jogs fall toward zero; the DA keeps being rewarded."""
-    rida = task2_results[True]
+def test_light_ri_activations_fall_while_positive_reinforcement_goes_on():
+    """Fig. 7-12: the light RI's jogs fall toward zero; the DA keeps being rewarded. This holds
+    under the readings before the objective chose new defaults (README, "Readings"); under the
+    defaults the legs end sooner and the jogs rise again toward the last leg, so the README lists
+    the claim as not holding there."""
+    from ridax.readings import Readings
+
+    previous = Readings(headings="W-cw", goal_radius="0", feature_rate="0.01")
+    rida = ridax.run(tasks.task2(readings=previous), seeds=SEEDS, record="bins")
     jogs = np.asarray(rida.overrides_per_bin)[:, :, 1]
     early, later = jogs[:, :3].sum(1), jogs[:, 10:13].sum(1)
     assert stats.wilcoxon(later, early, alternative="less").pvalue < 0.01

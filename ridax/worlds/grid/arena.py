@@ -7,8 +7,9 @@ thesis's (row, column), rows and columns counted from 0.
 
 Poses are ``(row, col, heading)`` with 8 headings 45 degrees apart. Heading 0 points
 along -column (west on the map as printed, row 0 at the top) and each +1 turns 45 degrees
-clockwise. This convention is a reading, not a quote: it is the one under which all five
-Table 7-1 starts ((3,2,7), (2,7,2), (8,6,4), (3,8,3), (0,9,7)) face a free cell.
+clockwise. The thesis's quoted orientations ((2,2,0), Table 7-1's (3,2,7), ...) are turned into
+these headings by a convention that the text does not give: ``ridax.readings``, ``headings``
+(six conventions face every quoted start toward a free cell).
 
 The five actions L, LF, F, RF, R turn the heading by -2, -1, 0, +1, +2 and then move one
 cell along the new heading (fig. 7-2); the vehicle cannot reverse. A move into a wall is a
