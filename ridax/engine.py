@@ -749,7 +749,15 @@ def bytes_per_seed(config: VehicleConfig, steps: int, record: str = "full") -> i
     """Bytes one seed's :class:`Result` holds (its final state and its records), from an
     abstract trace of the run (nothing is compiled or allocated)."""
     run_one = make_run_one(config, steps, record)
-    out = jax.eval_shape(lambda s: run_one(s, config.params(), None, None), jax.ShapeDtypeStruct((), jnp.uint32))
+    # trained-DA RIs that are given their states (no trained_on) get placeholders of their shape
+    given = {
+        name: policy_state_template(reflexes[0])
+        for name, reflexes in policy_reflexes(config).items()
+        if not any(r.trained_on for r in reflexes)
+    }
+    out = jax.eval_shape(
+        lambda s, states: run_one(s, config.params(), None, states or None), jax.ShapeDtypeStruct((), jnp.uint32), given
+    )
     return int(sum(np.prod(leaf.shape, dtype=np.int64) * leaf.dtype.itemsize for leaf in jax.tree.leaves(out)))
 
 

@@ -305,3 +305,22 @@ def test_task2_takes_another_light_position():
     assert engine.make_vehicle(moved) is not None
     default = ridax.run(tasks.task2(), seeds=8, steps=400, record="bins")
     assert not np.array_equal(np.asarray(result.steps_to_light), np.asarray(default.steps_to_light))
+
+
+def test_cli_task4_loads_its_instructor_from_a_saved_da(tmp_path, capsys):
+    """--load-teacher takes the DA the teacher reading names (task 2's by default), and refuses
+    a DA of the other inputs with one line."""
+    from ridax.cli import main
+
+    t2, t1 = tmp_path / "t2.ckpt", tmp_path / "t1.ckpt"
+    assert main(["run", "task2", "--seeds", "4", "--steps", "30", "--save-da", str(t2), "--no-progress"]) == 0
+    assert main(["run", "task1", "--seeds", "4", "--steps", "30", "--save-da", str(t1), "--no-progress"]) == 0
+    capsys.readouterr()
+    base = ["run", "task4", "--seeds", "4", "--steps", "40", "--performance-steps", "20", "--no-progress"]
+    assert main([*base, "--load-teacher", str(t2)]) == 0
+    assert "instructor from" in capsys.readouterr().out
+    assert main([*base, "--load-teacher", str(t1), "--reading", "teacher=task1"]) == 0
+    capsys.readouterr()
+    assert main([*base, "--load-teacher", str(t1)]) == 2
+    err = capsys.readouterr().err
+    assert "da_inputs" in err and len(err.strip().splitlines()) == 1
