@@ -79,14 +79,7 @@ def _parser() -> argparse.ArgumentParser:
         "--sustain", type=int, default=None, help="task0, task1: steps the collision RI keeps control, default 1"
     )
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
-    run.add_argument(
-        "--reading",
-        action="append",
-        default=[],
-        metavar="NAME=VALUE",
-        help="a reading of the thesis where its text is open (repeatable), e.g. collision_turn=slight; "
-        "see the README's Readings table",
-    )
+    _add_reading_arg(run)
     run.add_argument(
         "--record",
         default=None,
@@ -168,14 +161,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     cmp.add_argument("--baseline", default=None, help="the variant the others are compared with (default: the first)")
     cmp.add_argument("--no-progress", action="store_true", help="no progress bar")
-    cmp.add_argument(
-        "--reading",
-        action="append",
-        default=[],
-        metavar="NAME=VALUE",
-        help="a reading of the thesis where its text is open (repeatable), e.g. collision_turn=slight; "
-        "see the README's Readings table",
-    )
+    _add_reading_arg(cmp)
     cmp.add_argument(
         "--out", default=None, help="directory for report.md, results.csv, results.json and learning_curves.png"
     )
@@ -196,13 +182,7 @@ def _parser() -> argparse.ArgumentParser:
         help="seeds per driver of the walker's Tables 5-1..5-5, default 1 (4 walkers a strategy); 0 leaves it out",
     )
     rep.add_argument("--no-progress", action="store_true", help="no progress lines")
-    rep.add_argument(
-        "--reading",
-        action="append",
-        default=[],
-        metavar="NAME=VALUE",
-        help="a reading to report under instead of the default (repeatable)",
-    )
+    _add_reading_arg(rep)
     play = sub.add_parser(
         "playback",
         help="draw a recorded run (ridax run --record) as a PNG or an animated GIF",
@@ -220,6 +200,17 @@ def _parser() -> argparse.ArgumentParser:
 
     walker_command.add_parser(sub)
     return parser
+
+
+def _add_reading_arg(parser) -> None:
+    parser.add_argument(
+        "--reading",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="a reading of the thesis where its text is open (repeatable), e.g. collision_turn=slight; "
+        "see the README's Readings table",
+    )
 
 
 def _add_sweep_parser(sub) -> None:

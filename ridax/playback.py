@@ -525,13 +525,14 @@ def save_gif(
         raise ValueError(f"max_frames: expected an integer >= 1, got {max_frames!r}")
     idx = frame_indices(rows.shape[0], int(max_frames))
     bg = _background(walls, light, cell_px)
+    frames = (_frame_on(bg, rows, cols, headings, collided, winner, int(t), cell_px, True) for t in idx)
+    return _save_frames(path, frames, fps)
+
+
+def _save_frames(path, frames, fps: float) -> Path:
+    """RGB ``frames`` as a looping GIF at ``fps``, quantized to the drawing palette, atomically."""
     pal = _palette_image()
-    frames = [
-        _frame_on(bg, rows, cols, headings, collided, winner, int(t), cell_px, True).quantize(
-            palette=pal, dither=Image.Dither.NONE
-        )
-        for t in idx
-    ]
+    frames = [frame.quantize(palette=pal, dither=Image.Dither.NONE) for frame in frames]
     # GIF stores frame delays in 1/100 s; round to that (at least 2/100 s,
     # below which many viewers slow the animation down)
     duration = 10 * max(2, int(round(100.0 / float(fps))))
@@ -706,14 +707,5 @@ def save_recording(path, recordings, seed: int, cell_px: int = 32, fps: float = 
     if path.suffix.lower() == ".png":
         img = render_recording(recordings, seed, None, cell_px)
         return _atomic_save(path, lambda tmp: img.save(tmp, format="PNG"))
-    pal = _palette_image()
-    frames = [
-        render_recording(recordings, seed, int(t), cell_px).quantize(palette=pal, dither=Image.Dither.NONE)
-        for t in frame_indices(n_poses, int(max_frames))
-    ]
-    duration = 10 * max(2, int(round(100.0 / float(fps))))
-
-    def write(tmp):
-        frames[0].save(tmp, format="GIF", save_all=True, append_images=frames[1:], duration=duration, loop=0)
-
-    return _atomic_save(path, write)
+    frames = (render_recording(recordings, seed, int(t), cell_px) for t in frame_indices(n_poses, int(max_frames)))
+    return _save_frames(path, frames, fps)

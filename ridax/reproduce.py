@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import scipy.stats
 
-from ridax import engine, stats, tasks
+from ridax import engine, reports, stats, tasks
 from ridax.readings import READINGS, Readings, conventions_facing_free
 
 #: Significance level of every claim's test.
@@ -224,7 +224,7 @@ def measures(results: dict, readings: Readings) -> dict:
 
     pos3 = {k: np.asarray(res[k].positive_per_bin).sum(1) * 10.0 / TASK3_STEPS for k in ("task3", "task3-no-ri")}
     both = np.stack([pos3["task3"], pos3["task3-no-ri"]], 1)
-    ratio = stats.bootstrap_ci(both, statistic=_ratio_of_means, reps=1000, seed=0)
+    ratio = stats.bootstrap_ci(both, statistic=reports._ratio_of_means, reps=1000, seed=0)
     ratio = [float(v) for v in ratio]
     numbers.append(
         {
@@ -273,11 +273,6 @@ def measures(results: dict, readings: Readings) -> dict:
 
 def _claim(name: str, holds: bool, detail: dict) -> dict:
     return {"name": name, "holds": bool(holds), "detail": detail}
-
-
-def _ratio_of_means(samples) -> float:
-    a, b = samples[:, 0].mean(), samples[:, 1].mean()
-    return float("inf") if b == 0 else float(a / b)
 
 
 def _take(result, keep):
@@ -330,17 +325,10 @@ def sensitivity(seeds, base: Readings, base_results: dict, progress=None) -> lis
 
 
 def _json(obj):
-    if isinstance(obj, dict):
-        return {str(k): _json(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_json(v) for v in obj]
-    if isinstance(obj, (np.floating, float)):
-        return None if not math.isfinite(float(obj)) else float(obj)
-    if isinstance(obj, (np.integer,)):
-        return int(obj)
-    if isinstance(obj, np.bool_):
-        return bool(obj)
-    return obj
+    """``obj`` as strict JSON values: NumPy scalars to Python numbers, non-finite floats to None."""
+    from ridax.compare import _jsonable, _strict
+
+    return _strict(_jsonable(obj))
 
 
 def report_json(measured: dict, rows: list[dict], walker: dict | None = None) -> str:
@@ -463,8 +451,6 @@ def _figures(stage: Path, results: dict, readings: Readings) -> dict:
         title=f"task 1: the DA alone against RIDA, {n} seeds (fig. 7-10)",
     )
     captions["fig_7_10.png"] = "fig. 7-10: the DA alone collides to the end"
-    from ridax import reports
-
     light = {
         "task2": {"RIDA": results["task2"], "no-RI": results["task2-no-ri"]},
         "task3": {"RIDA": results["task3"], "no-RI": results["task3-no-ri"]},

@@ -38,18 +38,18 @@ from ridax.worlds.grid.arena import ACTIONS
 
 FORMAT = "ridax-telemetry"
 VERSION = 1
-#: The per-step arrays every file holds (besides ``sense_*``), and their ranks with the seed axis.
-STEP_ARRAYS = {
-    "poses": 3,
-    "collided": 2,
-    "winner": 2,
-    "reinforcement": 2,
-    "da_action": 2,
-    "action": 2,
-    "ri_active": 3,
-    "ri_action": 3,
-    "whiskers": 3,
-}
+#: The per-step arrays every file holds (besides ``sense_*``).
+STEP_ARRAYS = (
+    "poses",
+    "collided",
+    "winner",
+    "reinforcement",
+    "da_action",
+    "action",
+    "ri_active",
+    "ri_action",
+    "whiskers",
+)
 #: The grid world's actions by index (7.2.2): a turn of -2..+2 eighths, then a move.
 ACTION_NAMES = ACTIONS
 
@@ -166,7 +166,7 @@ def load(path) -> Recording:
     k, steps, p = seeds.shape[0], meta["steps"], len(meta["components"]) - 1
     expected = {"poses": (k, steps + 1, 3), "ri_active": (k, steps, p), "ri_action": (k, steps, p)}
     expected["whiskers"] = (k, steps, 2)
-    for name, ndim in STEP_ARRAYS.items():
+    for name in STEP_ARRAYS:
         shape = expected.get(name, (k, steps))
         if contents[name].shape != shape:
             raise TelemetryError(f"{path}: {name} has shape {contents[name].shape}, expected {shape}")
