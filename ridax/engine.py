@@ -816,6 +816,37 @@ def warn_divergence(config: VehicleConfig, params=None) -> list[str]:
     return messages
 
 
+def _with_learner(config: VehicleConfig, learner) -> VehicleConfig:
+    """`config` with its DA spec (and its pretraining phases', which must match) replaced."""
+    phases = tuple((_with_learner(phase, learner), steps) for phase, steps in config.pretrain)
+    return config.replace(learner=learner, pretrain=phases)
+
+
+def generalised(config: VehicleConfig, varying) -> VehicleConfig:
+    """`config` compiled for DA hyperparameters ``varying`` (learner field names) that take other
+    values than its spec's, e.g. in a grid: a learner that specialises its layout for a value
+    (the RRNN's lean trace at feature_trace = 0) is given its general form there."""
+    general = getattr(config.learner, "general", None)
+    learner = general(frozenset(varying)) if general is not None else config.learner
+    return config if learner == config.learner else _with_learner(config, learner)
+
+
+def varying_learner_fields(config: VehicleConfig, params) -> frozenset:
+    """The learner fields whose values in ``params`` (grid axes allowed) differ from the spec's."""
+    if params is None:
+        return frozenset()
+    given, spec = params.learner, config.params().learner
+    if not dataclasses.is_dataclass(spec):
+        return frozenset()
+    return frozenset(
+        f.name
+        for f in dataclasses.fields(spec)
+        if not np.array_equal(
+            np.asarray(getattr(given, f.name)), np.broadcast_to(getattr(spec, f.name), np.shape(getattr(given, f.name)))
+        )
+    )
+
+
 def check_params(config: VehicleConfig, params) -> Params:
     """Check a user-supplied params pytree against the config's structure, for NaNs, and each
     changed value against the range of the static field behind it (as a sweep grid is)."""
@@ -962,6 +993,7 @@ def run(
     n_seeds = len(seed_array)
     devices = resolve_devices(devices)
     params = check_params(config, params)
+    config = generalised(config, varying_learner_fields(config, params))
     warn_divergence(config, params)
     if learner is not None:
         learner = check_learner(config, learner, len(seed_array))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import jax
@@ -12,7 +13,8 @@ from hypothesis import given, settings, strategies as st
 from hypothesis.extra import numpy as hnp
 from scipy.stats import kstest
 
-from ridax import rng, sensors
+import ridax
+from ridax import rng, sensors, tasks
 from ridax.learners import RRNN, RRNNState
 
 from helpers import N_SEEDS, run_small
@@ -44,15 +46,15 @@ def zeros_u(model: RRNN):
 # --- init --------------------------------------------------------------------------------
 
 
-def test_init_shapes_and_zero_traces():
-    model = RRNN(features=7)
+@pytest.mark.parametrize("store", ["dense", "auto"])
+def test_init_shapes_and_zero_traces(store):
+    model = RRNN(features=7, feature_trace_store=store)
     state = fresh_state(model)
     assert model.n_init(N_INPUTS) == N_INPUTS * 7 + 7 * 5 + 7 + 1
     assert model.n_noise == 7 + 5
     shapes = {
         "v": (N_INPUTS, 7),
         "w": (7, 5),
-        "trace_v": (N_INPUTS, 7),
         "trace_w": (7, 5),
         "critic_w": (7,),
         "critic_b": (),
@@ -60,10 +62,46 @@ def test_init_shapes_and_zero_traces():
         "last_p": (),
         "pending": (),
     }
+    # the default delta = 0 keeps the last input, from which trace_v is rebuilt (the lean layout)
+    shapes.update({"trace_v": (N_INPUTS, 7)} if store == "dense" else {"last_x": (N_INPUTS,)})
     for name, shape in shapes.items():
         assert getattr(state, name).shape == shape, name
-    assert not np.asarray(state.trace_v).any() and not np.asarray(state.trace_w).any()
+    assert (state.trace_v is None) == (store == "auto") and (state.last_x is None) == (store == "dense")
+    assert not np.asarray(state.trace_w).any()
     assert not bool(state.pending)
+
+
+def test_lean_layout_gives_the_stored_layouts_floats():
+    """The lean layout is the same arithmetic: a task-1 run is bit-identical to the stored trace's."""
+    base = tasks.task1()
+    lean, dense = base, base.replace(learner=dataclasses.replace(base.learner, feature_trace_store="dense"))
+    assert lean.learner.rebuilds_feature_trace and not dense.learner.rebuilds_feature_trace
+    a, b = (ridax.run(c, seeds=[0, 3, 77], steps=120, record="full") for c in (lean, dense))
+    for field in ("collisions", "winner", "reinforcement", "poses"):
+        np.testing.assert_array_equal(np.asarray(getattr(a, field)), np.asarray(getattr(b, field)))
+    for field in ("v", "w", "trace_w", "critic_w", "last_g"):
+        np.testing.assert_array_equal(getattr(a.final.learner, field), getattr(b.final.learner, field))
+    rebuilt = a.final.learner.last_x[:, :, None] * a.final.learner.last_g[:, None, :]
+    np.testing.assert_array_equal(rebuilt, b.final.learner.trace_v)
+
+
+def test_a_swept_feature_trace_compiles_the_stored_trace():
+    """delta = 0 is specialised only where delta is not swept: a grid or params over it get the
+    stored trace, and params that give the lean spec another delta are flagged, not wrong."""
+    config = tasks.task1()
+    params = config.params()
+    params = params.replace(learner=params.learner.replace(feature_trace=jnp.float32(0.3)))
+    want = ridax.run(
+        config.replace(learner=dataclasses.replace(config.learner, feature_trace=0.3)), seeds=4, steps=30, record="bins"
+    )
+    got = ridax.run(config, seeds=4, steps=30, params=params, record="bins")
+    assert got.final.learner.trace_v is not None
+    np.testing.assert_array_equal(got.collisions_per_bin, want.collisions_per_bin)
+    np.testing.assert_array_equal(got.final.learner.v, want.final.learner.v)
+    assert ridax.engine.generalised(config, {"feature_trace"}).learner.feature_trace_store == "dense"
+    # the lean program fed another delta directly (make_run, no checks) goes non-finite
+    out = ridax.jit(ridax.make_run(config, 30, "bins"))(jnp.arange(4, dtype=jnp.uint32), params)
+    assert (np.asarray(out.nonfinite_at) > 0).all()
 
 
 def test_init_weights_uniform_in_minus_one_one():

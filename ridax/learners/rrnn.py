@@ -33,6 +33,13 @@ Either way dTheta = critic_rate d and dc_i = critic_rate g_i(x_t) d. A is one-ho
 action the DA itself chose, so an RI's punishment lands on the move the DA proposed.
 The update for step t is made at step t + 1, when g(x_{t+1}) is computed anyway for acting,
 so each step runs the feature layer once.
+
+The lean layout: with the conventional traces and delta = 0 (the default), e_hi = s_h g_i is
+the outer product of the last input and the last features, so the state keeps ``last_x`` [n]
+instead of ``trace_v`` [n, p] and rebuilds the trace when it is used, with the same floats
+(``feature_trace_store="auto"``). A sweep over ``feature_trace`` compiles the stored trace
+(:meth:`RRNN.general`); params that give a lean spec another delta turn its v to NaN, so the
+vehicle is flagged non-finite rather than silently wrong.
 """
 
 from __future__ import annotations
@@ -47,6 +54,9 @@ from ridax.worlds.grid.arena import N_ACTIONS
 from ridax.rng import signed
 
 CRITICS = ("printed", "conventional")
+#: How trace_v is kept: "auto" rebuilds it from the last input and features where it is their
+#: outer product (conventional critic, feature_trace = 0), else stores it; "dense" always stores it.
+TRACE_STORES = ("auto", "dense")
 #: The conventional form's feature rate from which seeds were measured to go non-finite.
 DIVERGENT_FEATURE_RATE = 0.5
 
@@ -67,17 +77,19 @@ class RRNNParams:
 
 @struct.dataclass
 class RRNNState:
-    """One DA's learner state. Shapes for n inputs and p features."""
+    """One DA's learner state. Shapes for n inputs and p features; the lean layout keeps
+    ``last_x`` and no ``trace_v`` (None), the stored one ``trace_v`` and no ``last_x``."""
 
     v: jnp.ndarray  # [n, p] input -> feature weights
     w: jnp.ndarray  # [p, 5] feature -> action weights
-    trace_v: jnp.ndarray  # [n, p]
+    trace_v: jnp.ndarray | None  # [n, p], stored layout
     trace_w: jnp.ndarray  # [p, 5]
     critic_w: jnp.ndarray  # [p]
     critic_b: jnp.ndarray  # [] Theta
     last_g: jnp.ndarray  # [p] g(x_t) of the step awaiting its update
     last_p: jnp.ndarray  # [] P(x_t)
     pending: jnp.ndarray  # [] bool, a step awaits its update
+    last_x: jnp.ndarray | None = None  # [n] x_t of the step awaiting its update, lean layout
 
 
 NUMERIC_FIELDS = tuple(f.name for f in dataclasses.fields(RRNNParams))
@@ -85,7 +97,8 @@ NUMERIC_FIELDS = tuple(f.name for f in dataclasses.fields(RRNNParams))
 
 @dataclasses.dataclass(frozen=True)
 class RRNN:
-    """RRNN DA spec. ``features`` and ``neighbourhood`` (N) and ``critic`` are static."""
+    """RRNN DA spec. ``features``, ``neighbourhood`` (N), ``critic`` and ``feature_trace_store``
+    (:data:`TRACE_STORES`) are static."""
 
     features: int = 20
     neighbourhood: int = 1
@@ -98,6 +111,7 @@ class RRNN:
     critic_rate: float = 0.2
     feature_noise: float = 0.1
     action_noise: float = 0.05
+    feature_trace_store: str = "auto"
 
     name = "rrnn"
 
@@ -105,6 +119,7 @@ class RRNN:
         _validate.integer("learner.features", self.features, lo=1, hi=4096)
         _validate.integer("learner.neighbourhood", self.neighbourhood, lo=0, hi=self.features)
         _validate.choice("learner.critic", self.critic, CRITICS)
+        _validate.choice("learner.feature_trace_store", self.feature_trace_store, TRACE_STORES)
         for name in ("feature_rate", "action_rate", "critic_rate"):
             _validate.number(f"learner.{name}", getattr(self, name), 0.0, 1.0)
         for name in ("feature_trace", "action_trace"):
@@ -112,6 +127,18 @@ class RRNN:
         _validate.number("learner.discount", self.discount, 0.0, 1.0)
         for name in ("feature_noise", "action_noise"):
             _validate.number(f"learner.{name}", getattr(self, name), 0.0, 1e3)
+
+    @property
+    def rebuilds_feature_trace(self) -> bool:
+        """The lean layout: trace_v is the outer product of the last input and features."""
+        return self.feature_trace_store == "auto" and self.feature_trace == 0.0 and self.critic == "conventional"
+
+    def general(self, varying) -> "RRNN":
+        """The spec to compile when the numeric fields named in ``varying`` take values other
+        than this spec's (a grid): the stored trace when ``feature_trace`` varies."""
+        if "feature_trace" in varying and self.rebuilds_feature_trace:
+            return dataclasses.replace(self, feature_trace_store="dense")
+        return self
 
     @property
     def n_noise(self) -> int:
@@ -130,16 +157,18 @@ class RRNN:
         v = weights[: n * p].reshape(n, p)
         w = weights[n * p : n * p + p * N_ACTIONS].reshape(p, N_ACTIONS)
         critic_w = weights[n * p + p * N_ACTIONS : -1]
+        lean = self.rebuilds_feature_trace
         return RRNNState(
             v=v,
             w=w,
-            trace_v=jnp.zeros_like(v),
+            trace_v=None if lean else jnp.zeros_like(v),
             trace_w=jnp.zeros_like(w),
             critic_w=critic_w,
             critic_b=weights[-1],
             last_g=jnp.zeros(p, jnp.float32),
             last_p=jnp.float32(0.0),
             pending=jnp.bool_(False),
+            last_x=jnp.zeros(n, jnp.float32) if lean else None,
         )
 
     def features_of(self, params: RRNNParams, v, x, u_features):
@@ -192,19 +221,27 @@ class RRNN:
         critic_error = jnp.where(state.pending, critic_error, 0.0)
         critic_w = state.critic_w + params.critic_rate * critic_error * state.last_g
         critic_b = state.critic_b + params.critic_rate * critic_error
-        v = state.v + params.feature_rate * internal * state.trace_v
+        lean = self.rebuilds_feature_trace
+        if lean:  # e_hi = s_h g_i of the last step; a delta the layout cannot honour gives NaN
+            rate = jnp.where(params.feature_trace == 0.0, params.feature_rate, jnp.nan)
+            v = state.v + rate * internal * (state.last_x[:, None] * state.last_g[None, :])
+        else:
+            v = state.v + params.feature_rate * internal * state.trace_v
         w = state.w + params.action_rate * internal * state.trace_w
 
         a = g @ w + signed(u[self.features :], params.action_noise)
         action = jnp.argmax(a).astype(jnp.int32)
 
         chosen = jnp.zeros(N_ACTIONS, jnp.float32).at[action].set(1.0)
-        eligibility_v = x[:, None] * g[None, :]
         eligibility_w = g[:, None] * chosen[None, :]
         if self.critic == "printed":
-            eligibility_v = eligibility_v * v
             eligibility_w = eligibility_w * w
-        trace_v = params.feature_trace * state.trace_v + (1.0 - params.feature_trace) * eligibility_v
+        trace_v = None
+        if not lean:
+            eligibility_v = x[:, None] * g[None, :]
+            if self.critic == "printed":
+                eligibility_v = eligibility_v * v
+            trace_v = params.feature_trace * state.trace_v + (1.0 - params.feature_trace) * eligibility_v
         trace_w = params.action_trace * state.trace_w + (1.0 - params.action_trace) * eligibility_w
         new_state = RRNNState(
             v=v,
@@ -216,5 +253,6 @@ class RRNN:
             last_g=g,
             last_p=p_now,
             pending=jnp.bool_(True),
+            last_x=x if lean else None,
         )
         return action, new_state

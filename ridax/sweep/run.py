@@ -87,6 +87,9 @@ def sweep(
     steps = _validate.integer("steps", config.protocol_steps if steps is None else steps, lo=1)
     grid = _normalise_grid(config, grid)
     points = grid_points(grid)
+    from ridax.engine import generalised
+
+    config = generalised(config, {name.split(".", 1)[1] for name in grid if name.startswith("learner.")})
     if out is None:
         raise ValueError("out: a sweep directory is required")
     out = Path(os.fspath(out))
