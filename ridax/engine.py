@@ -42,7 +42,7 @@ from ridax.devices import resolve as resolve_devices, shard_seeds
 from ridax.core import Teacher
 from ridax.protocols import Legs
 from ridax.reflexes import PolicyReflex
-from ridax.worlds.grid.world import GridWorld, Pose
+from ridax.worlds.grid.world import GridWorld, Pose, Predator
 from ridax.learners.rrnn import RRNN
 
 RECORDS = ("full", "bins", "telemetry")
@@ -85,6 +85,8 @@ class VehicleConfig:
       blocked_da_move: what a DA move into a wall does: "stay" keeps the cell and heading
         (the vehicle can repeat it forever, 7.4.3), "turn" turns in place as a reflex's blocked
         turn always does (``ridax.readings``, ``blocked_da_move``).
+      predator: None, or a :class:`ridax.worlds.grid.world.Predator`: a moving object that
+        patrols a path of cells (App. B, EMMA III), sensed as ``senses["predator"]``.
     """
 
     name: str
@@ -106,8 +108,16 @@ class VehicleConfig:
     protocol: Legs | None = None
     pretrain: tuple = ()
     blocked_da_move: str = "stay"
+    predator: Any = None
 
     def __post_init__(self):
+        if self.predator is not None:
+            if not isinstance(self.predator, Predator):
+                raise ValueError(
+                    f"predator: expected None or a ridax.worlds.grid.world.Predator, got {type(self.predator).__name__}"
+                )
+            if isinstance(self.arena, arena_lib.Arena):
+                object.__setattr__(self, "predator", self.predator.validated(self.arena))
         _validate.choice("blocked_da_move", self.blocked_da_move, BLOCKED_DA_MOVES)
         if not isinstance(self.arena, arena_lib.Arena):
             raise ValueError(f"arena: expected a ridax.arena.Arena, got {type(self.arena).__name__}")
@@ -204,6 +214,7 @@ class VehicleConfig:
             self.near_max,
             self.middle_max,
             self.near_within,
+            self.predator,
         )
 
     @property
@@ -265,6 +276,7 @@ class VehicleState:
     shaping: tuple = ()  # the shaping reflexes' states
     protocol: Any = None  # the protocol's state (ridax.protocols.LegsState), None without one
     nonfinite_at: jnp.ndarray = -1  # int32 [], the step its DA's state first held a NaN or inf (-1: never)
+    world: Any = None  # the world's moving objects (a PredatorState), None without any
 
 
 @struct.dataclass
@@ -404,6 +416,7 @@ def make_vehicle(config: VehicleConfig, record_telemetry: bool = False):
             shaping=tuple(r.init() for r in shaping),
             protocol=protocol.init() if protocol is not None else None,
             nonfinite_at=jnp.where(all_finite((learner_state, reflex_states)), -1, 0).astype(jnp.int32),
+            world=world.init_objects(),
         )
 
     def noise(components, seed, t, stream):
@@ -412,7 +425,7 @@ def make_vehicle(config: VehicleConfig, record_telemetry: bool = False):
     def step(state: VehicleState, params: Params):
         t1 = state.t + 1
         pose = Pose(row=state.row, col=state.col, heading=state.heading)
-        senses = world.sense(pose)
+        senses = world.sense(pose, state.world)
         probe = world.probe(pose)
         agent = core.RidaState(
             learner=state.learner, reflexes=state.reflexes, reinforcement=state.reinforcement, teacher=state.teacher
@@ -484,6 +497,7 @@ def make_vehicle(config: VehicleConfig, record_telemetry: bool = False):
             shaping=shaping_states,
             protocol=protocol_state,
             nonfinite_at=nonfinite_at,
+            world=world.advance(state.world, Pose(row=state.row, col=state.col, heading=state.heading), action, pose),
         )
         record = StepRecord(
             collided=collided,

@@ -1,7 +1,8 @@
 """The grid arena (thesis 7.2.1, 7.2.2): layouts as data, poses, moves and collisions.
 
-A layout is an ASCII map, one line per row: ``#`` wall, ``.`` free, ``L`` the light and
-``S`` a start (both on free cells). Lines starting with ``;`` are comments. Every cell
+A layout is an ASCII map, one line per row: ``#`` wall, ``.`` free, ``L`` the light,
+``S`` a start and ``H`` a shadow cell (all three free cells; App. B's shadow under the light,
+sensed as ``senses["shadow"]``). Lines starting with ``;`` are comments. Every cell
 outside the map is wall, so the map holds only the interior and its coordinates are the
 thesis's (row, column), rows and columns counted from 0.
 
@@ -40,7 +41,7 @@ TURNS = np.array([-2, -1, 0, 1, 2], dtype=np.int32)
 N_ACTIONS = len(ACTIONS)
 FORWARD = ACTIONS.index("F")
 
-_CELL_CHARS = {"#": True, ".": False, "L": False, "S": False}
+_CELL_CHARS = {"#": True, ".": False, "L": False, "S": False, "H": False}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -48,7 +49,7 @@ class Arena:
     """A static arena layout: hashable, so it can be part of a compiled configuration.
 
     Attributes:
-      rows: the map lines (``#``, ``.``, ``L``, ``S``), all of one length.
+      rows: the map lines (``#``, ``.``, ``L``, ``S``, ``H``), all of one length.
       name: a label for reports.
     """
 
@@ -72,6 +73,11 @@ class Arena:
         """(row, col) of the ``L`` cell, or None."""
         cells = self._cells("L")
         return cells[0] if cells else None
+
+    @property
+    def shadow(self) -> tuple[tuple[int, int], ...]:
+        """(row, col) of every ``H`` (shadow) cell, in reading order."""
+        return self._cells("H")
 
     @property
     def starts(self) -> tuple[tuple[int, int], ...]:
@@ -140,7 +146,7 @@ def _validate_rows(rows) -> None:
             raise ValueError(f"arena map: ragged rows: row {r} has {len(line)} cells, row 0 has {width}")
         for c, ch in enumerate(line):
             if ch not in _CELL_CHARS:
-                raise ValueError(f"arena map: unknown character {ch!r} at row {r}, column {c} (allowed: # . L S)")
+                raise ValueError(f"arena map: unknown character {ch!r} at row {r}, column {c} (allowed: # . L S H)")
     if all(ch == "#" for line in rows for ch in line):
         raise ValueError("arena map: no free cell")
     if sum(line.count("L") for line in rows) > 1:

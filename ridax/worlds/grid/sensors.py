@@ -159,3 +159,18 @@ def light_levels(
 def near_binary(tables: ArenaTables, within: int = 3) -> np.ndarray:
     """float32 [H, W, 8, 5]: 1 where a sonar ray meets a wall within `within` steps (App. D, vehicle 4)."""
     return ring_table((tables.wall_distance <= within).astype(np.float32))
+
+
+def shadow_cells(shape: tuple[int, int], cells) -> np.ndarray:
+    """bool [H, W]: True on the shadow cells (the map's ``H``): where the panel shades the
+    photo-resistors under the light (App. B, EMMA I)."""
+    table = np.zeros(shape, bool)
+    for row, col in cells:
+        table[row, col] = True
+    return table
+
+
+def touching(row, col, other_row, other_col):
+    """bool: a body at (other_row, other_col) is on or next to (row, col) (the 8 cells around
+    it): it presses one of the contact switches around the vehicle (App. B, EMMA III). int arrays."""
+    return jnp.maximum(jnp.abs(row - other_row), jnp.abs(col - other_col)) <= 1

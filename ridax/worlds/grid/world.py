@@ -4,11 +4,19 @@ The world's pieces as pure functions of arrays, for the RIDA vehicle (``ridax.en
 for :class:`ridax.ArenaEnv` alike:
 
     pose = world.start(u)                  the configured start, or a free pose drawn from u
-    senses = world.sense(pose)             {"sonar", "sonar_near", "light", "light_intensity"}
+    senses = world.sense(pose, objects)    {"sonar", "sonar_near", "light", "light_intensity", ...}
     world.probe(pose)(action)              {"whiskers": bool [2]}: the contacts a move would make
     pose', blocked = world.move(pose, action, turn_if_blocked)
+    objects' = world.advance(objects, pose, action, pose')   the moving objects' step
 
-Actions are int32 indices into ``ACTIONS`` (L, LF, F, RF, R).
+Actions are int32 indices into ``ACTIONS`` (L, LF, F, RF, R) and, for reflexes only,
+:data:`REFLEX_ACTIONS`: ``STAY`` (5, the motors stop) and ``FLASH`` (6, stay and fire the
+flash, App. B's EMMA III); a DA chooses among the five moves.
+
+World features are data. A map's ``H`` cells are a shadow (App. B, EMMA I), sensed as
+``senses["shadow"]`` (bool []) by a world whose map has them. A :class:`Predator` (EMMA III's
+cat) patrols a path of cells; its position is the world's small state (``objects``, None
+without one), sensed as ``senses["predator"]`` (bool []: it touches the vehicle).
 """
 
 from __future__ import annotations
@@ -21,7 +29,78 @@ import jax.numpy as jnp
 import numpy as np
 from flax import struct
 
+from ridax import _validate
 from ridax.worlds.grid import arena as arena_lib, sensors
+
+
+#: Actions only a reflex proposes, after the five moves: the vehicle keeps its pose.
+REFLEX_ACTIONS = ("STAY", "FLASH")
+STAY = arena_lib.N_ACTIONS + REFLEX_ACTIONS.index("STAY")
+FLASH = arena_lib.N_ACTIONS + REFLEX_ACTIONS.index("FLASH")
+
+
+@dataclasses.dataclass(frozen=True)
+class Predator:
+    """A predator as data (App. B, EMMA III: a cat that attacks the vehicle).
+
+    path: ((row, col), ...) free cells it patrols, one cell per step, each next to the one
+      before (one of its 8 neighbours); after the last cell it steps back onto the first if
+      that is next to it (a loop), else it walks the path back (a beat).
+    away: steps it stays off the arena once a flash drives it off; it then comes back where
+      it left. start: the index of its first cell on the path.
+
+    While it touches the vehicle (on or next to its cell) it stays to attack; otherwise it
+    walks on. It blocks nothing: the vehicle's sensors other than the contacts miss it.
+    """
+
+    path: tuple
+    away: int = 100
+    start: int = 0
+
+    def __post_init__(self):
+        if not isinstance(self.path, (tuple, list)) or not self.path:
+            raise ValueError(f"predator.path: expected a non-empty tuple of (row, col) cells, got {self.path!r}")
+        path = tuple(
+            arena_lib.cells(cell, 2, f"predator.path[{i}]", "expected (row, col) integers")
+            for i, cell in enumerate(self.path)
+        )
+        for i in range(1, len(path)):
+            (r0, c0), (r1, c1) = path[i - 1], path[i]
+            if max(abs(r1 - r0), abs(c1 - c0)) != 1:
+                raise ValueError(
+                    f"predator.path[{i}]: ({r1}, {c1}) is not next to ({r0}, {c0}), the cell before it; "
+                    "the predator moves one cell per step"
+                )
+        object.__setattr__(self, "path", path)
+        _validate.integer("predator.away", self.away, lo=1, hi=10**9)
+        _validate.integer("predator.start", self.start, lo=0, hi=len(path) - 1)
+
+    def validated(self, arena: arena_lib.Arena) -> "Predator":
+        """This predator, its cells checked against ``arena``; ValueError names the cell."""
+        for i, (row, col) in enumerate(self.path):
+            if not arena.is_free(row, col):
+                raise ValueError(f"predator.path[{i}]: ({row}, {col}) is outside arena {arena.name!r} or inside a wall")
+        return self
+
+    @property
+    def lap(self) -> np.ndarray:
+        """int32 [N, 2]: the cells of one lap, in the order walked (a beat walks back)."""
+        path = list(self.path)
+        (r0, c0), (r1, c1) = path[0], path[-1]
+        loop = len(path) > 2 and max(abs(r1 - r0), abs(c1 - c0)) == 1
+        if not loop and len(path) > 1:
+            path += path[-2:0:-1]
+        return np.array(path, np.int32).reshape(-1, 2)
+
+
+@struct.dataclass
+class PredatorState:
+    """The predator's part of the world state (all int32 [])."""
+
+    phase: jnp.ndarray  # its index on the lap
+    away: jnp.ndarray  # steps until it comes back (0: it is in the arena)
+    contacts: jnp.ndarray  # steps so far on which it touched the vehicle
+    flashes: jnp.ndarray  # times a flash drove it off
 
 
 @struct.dataclass
@@ -46,7 +125,7 @@ class GridWorld:
     arena: the layout; start: (row, col, heading) or None for a free pose drawn per vehicle;
     light: the light cell (None: the map's ``L``, or no light); light_threshold, light_decay:
     the photo-resistor response; near_max, middle_max: the quantiser's bounds in steps;
-    near_within: the binary "near" units' distance.
+    near_within: the binary "near" units' distance; predator: a :class:`Predator` or None.
     """
 
     arena: arena_lib.Arena
@@ -57,6 +136,7 @@ class GridWorld:
     near_max: int = 1
     middle_max: int = 5
     near_within: int = 3
+    predator: Predator | None = None
 
     @property
     def light_cell(self):
@@ -72,6 +152,10 @@ class GridWorld:
         }
         if self.light_cell is not None:
             spec.update(light=f32(INPUTS["light"]), light_intensity=f32(sensors.N_RING))
+        if self.arena.shadow:
+            spec["shadow"] = jax.ShapeDtypeStruct((), jnp.bool_)
+        if self.predator is not None:
+            spec["predator"] = jax.ShapeDtypeStruct((), jnp.bool_)
         return spec
 
     @property
@@ -96,6 +180,10 @@ class GridWorld:
             out["light_levels"] = sensors.light_levels(
                 intensity, self.near_max, self.middle_max, self.light_threshold, self.light_decay
             )
+        if self.arena.shadow:
+            out["shadow"] = sensors.shadow_cells(self.arena.shape, self.arena.shadow)
+        if self.predator is not None:
+            out["predator_lap"] = self.predator.validated(self.arena).lap
         return out
 
     @property
@@ -116,8 +204,9 @@ class GridWorld:
         row, col, heading = (jnp.int32(v) for v in self.start)
         return Pose(row=row, col=col, heading=heading)
 
-    def sense(self, pose: Pose) -> dict:
-        """The action-independent readings at a pose (``sensors``)."""
+    def sense(self, pose: Pose, objects=None) -> dict:
+        """The action-independent readings at a pose (``sensors``); ``objects``: the moving
+        objects' state (:meth:`init_objects`), needed when the world has any."""
         t = self._tables
         senses = {
             "sonar": sensors.sonar(t["sonar_levels"], pose.row, pose.col, pose.heading),
@@ -126,18 +215,76 @@ class GridWorld:
         if self.light_cell is not None:
             senses["light"] = sensors.one_hot_levels(t["light_levels"][pose.row, pose.col, pose.heading])
             senses["light_intensity"] = t["light_intensity"][pose.row, pose.col, pose.heading]
+        if self.arena.shadow:
+            senses["shadow"] = t["shadow"][pose.row, pose.col]
+        if self.predator is not None:
+            if objects is None:
+                raise ValueError("objects: this world has a predator; pass its state (world.init_objects())")
+            senses["predator"] = self.touching(objects, pose)
         return senses
 
     def probe(self, pose: Pose):
-        """``probe(action) -> {"whiskers": bool [2]}``: the whiskers tested against a move."""
-        return lambda action: {"whiskers": sensors.whiskers(self.blocked, pose.row, pose.col, pose.heading, action)}
+        """``probe(action) -> {"whiskers": bool [2]}``: the whiskers tested against a move
+        (a reflex's STAY or FLASH moves nothing and touches nothing)."""
+
+        def whiskers(action):
+            action = jnp.asarray(action, jnp.int32)
+            still = action >= arena_lib.N_ACTIONS
+            move = jnp.where(still, arena_lib.FORWARD, action)
+            return {"whiskers": sensors.whiskers(self.blocked, pose.row, pose.col, pose.heading, move) & ~still}
+
+        return whiskers
 
     def move(self, pose: Pose, action, turn_if_blocked=False):
-        """(pose', blocked): a blocked move keeps the cell, and the heading unless turn_if_blocked."""
+        """(pose', blocked): a blocked move keeps the cell, and the heading unless turn_if_blocked;
+        STAY and FLASH keep the pose."""
+        action = jnp.asarray(action, jnp.int32)
+        still = action >= arena_lib.N_ACTIONS
         row, col, heading, blocked = arena_lib.move(
-            self.blocked, pose.row, pose.col, pose.heading, action, turn_if_blocked=turn_if_blocked
+            self.blocked,
+            pose.row,
+            pose.col,
+            pose.heading,
+            jnp.where(still, arena_lib.FORWARD, action),
+            turn_if_blocked=turn_if_blocked,
         )
-        return Pose(row=row, col=col, heading=heading), blocked
+        moved = Pose(row=row, col=col, heading=heading)
+        return jax.tree.map(lambda old, new: jnp.where(still, old, new), pose, moved), blocked & ~still
+
+    def init_objects(self):
+        """The moving objects' first state: a :class:`PredatorState`, or None without one."""
+        if self.predator is None:
+            return None
+        zero = jnp.int32(0)
+        return PredatorState(phase=jnp.int32(self.predator.start), away=zero, contacts=zero, flashes=zero)
+
+    def predator_cell(self, objects: PredatorState):
+        """int32 [2]: the predator's (row, col) (where it will come back while it is away)."""
+        return jnp.asarray(self._host_tables["predator_lap"])[objects.phase]
+
+    def touching(self, objects: PredatorState, pose: Pose):
+        """bool []: the predator is in the arena and on or next to the vehicle's cell."""
+        cell = self.predator_cell(objects)
+        return (objects.away == 0) & sensors.touching(pose.row, pose.col, cell[0], cell[1])
+
+    def advance(self, objects, pose: Pose, action, new_pose: Pose):
+        """The moving objects' step, once the vehicle has moved from ``pose`` to ``new_pose``
+        by ``action``. The predator counts a contact when it touched the vehicle at ``pose``
+        (what the vehicle sensed); a FLASH then drives it off for ``away`` steps. Else it stays
+        to attack while it touches the vehicle at ``new_pose``, and walks on when it does not."""
+        if objects is None:
+            return None
+        lap_length = self.predator.lap.shape[0]
+        sensed = self.touching(objects, pose)
+        flashed = sensed & (jnp.asarray(action, jnp.int32) == FLASH)
+        present = (objects.away == 0) & ~flashed
+        walks = present & ~self.touching(objects, new_pose)
+        return PredatorState(
+            phase=jnp.where(walks, (objects.phase + 1) % lap_length, objects.phase).astype(jnp.int32),
+            away=jnp.where(flashed, self.predator.away, jnp.maximum(objects.away - 1, 0)).astype(jnp.int32),
+            contacts=objects.contacts + sensed.astype(jnp.int32),
+            flashes=objects.flashes + flashed.astype(jnp.int32),
+        )
 
     def inputs(self, senses: dict, names) -> jnp.ndarray:
         """float32 [n]: the named input groups of ``senses``, concatenated."""
