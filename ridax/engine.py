@@ -992,7 +992,10 @@ def run(
         256 seeds) through one compiled program; a seed's results do not depend on the seeds run
         beside it, so they are the same as in one batch.
       chunk_seeds: run the seeds in chunks of this many (the last one padded), e.g. to bound
-        the working memory; default one batch (or the progress bar's chunks).
+        the working memory. Default: one batch up to twice ``ridax.sweep``'s arenas per device
+        and chunk (4096 on a CPU, whose cache then holds a chunk's state; 65536 on an
+        accelerator), more seeds in chunks of about that many per device (or the progress
+        bar's chunks, if smaller).
     Returns:
       :class:`Result`, seed axis first, in the order of `seeds`.
     """
@@ -1016,11 +1019,16 @@ def run(
     if chunk_seeds is not None:
         _validate.integer("chunk_seeds", chunk_seeds, lo=1)
     run_fn = _compiled(config, int(steps), record)
-    if chunk_seeds is None and not progress:
+    from ridax.sweep.chunking import arenas_per_chunk
+
+    per_chunk = arenas_per_chunk(devices[0].platform, len(devices))
+    if chunk_seeds is None and not progress and n_seeds <= 2 * per_chunk:
         seed_array, learner, policy_states = shard_seeds((seed_array, learner, policy_states), devices)
         result = run_fn(seed_array, params, learner, policy_states)
         return jax.tree.map(lambda a: a[:n_seeds], result)
-    n_chunks = -(-n_seeds // chunk_seeds) if chunk_seeds else min(20, -(-n_seeds // 256))
+    n_chunks = -(-n_seeds // chunk_seeds) if chunk_seeds else -(-n_seeds // per_chunk)
+    if progress and not chunk_seeds:
+        n_chunks = max(n_chunks, min(20, -(-n_seeds // 256)))
     chunk = -(-n_seeds // n_chunks)
     chunk = -(-chunk // len(devices)) * len(devices)
     from ridax.sweep.progress import _Progress

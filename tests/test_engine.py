@@ -340,3 +340,18 @@ def test_progress_runs_in_chunks_with_the_same_results(capsys):
         assert a.shape == b.shape and np.array_equal(np.asarray(a), np.asarray(b))
     with pytest.raises(ValueError, match="chunk_seeds"):
         ridax.run(config, seeds=7, steps=30, chunk_seeds=0)
+
+
+def test_many_seeds_run_in_cache_sized_chunks_by_default(monkeypatch):
+    """Beyond twice a chunk's arenas per device, run() cuts the seeds into chunks of about that
+    many (so a chunk's state stays in a CPU core's cache); the results stay the same."""
+    from ridax.sweep import chunking
+
+    config = tasks.task1()
+    whole = ridax.run(config, seeds=9, steps=20)
+    calls = []
+    monkeypatch.setattr(chunking, "arenas_per_chunk", lambda platform, n: calls.append(n) or 2)
+    chunked = ridax.run(config, seeds=9, steps=20)
+    assert calls
+    for a, b in zip(jax.tree.leaves(whole), jax.tree.leaves(chunked)):
+        assert a.shape == b.shape and np.array_equal(np.asarray(a), np.asarray(b))

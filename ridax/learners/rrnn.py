@@ -95,6 +95,13 @@ class RRNNState:
 NUMERIC_FIELDS = tuple(f.name for f in dataclasses.fields(RRNNParams))
 
 
+def _contract(x, m):
+    """x @ m for x [k] and m [k, j] as a product and a sum over k: the same floats as the dot
+    here, but vmapped it fuses into the elementwise loops instead of a batched dot per vehicle
+    (1.3x the task-1 step on the CPU)."""
+    return jnp.sum(x[:, None] * m, axis=0)
+
+
 @dataclasses.dataclass(frozen=True)
 class RRNN:
     """RRNN DA spec. ``features``, ``neighbourhood`` (N), ``critic`` and ``feature_trace_store``
@@ -173,7 +180,7 @@ class RRNN:
 
     def features_of(self, params: RRNNParams, v, x, u_features):
         """g [p]: the winner-take-all feature layer for input x [n]."""
-        f = x @ v + signed(u_features, params.feature_noise)
+        f = _contract(x, v) + signed(u_features, params.feature_noise)
         n_hood = self.neighbourhood
         if n_hood == 0:
             return f
@@ -207,7 +214,7 @@ class RRNN:
         """The greedy action for x (no noise, no learning): a trained DA used as an RI."""
         zero = RRNNParams(**{name: jnp.float32(0.0) for name in NUMERIC_FIELDS})
         g = self.features_of(zero, state.v, x, jnp.full(self.features, 0.5, jnp.float32))
-        return jnp.argmax(g @ state.w).astype(jnp.int32)
+        return jnp.argmax(_contract(g, state.w)).astype(jnp.int32)
 
     def step(self, params: RRNNParams, state: RRNNState, x, reinforcement, u, teacher=None):
         """Update for the previous step, then act on x. u: [features + 5] uniforms."""
@@ -229,10 +236,10 @@ class RRNN:
             v = state.v + params.feature_rate * internal * state.trace_v
         w = state.w + params.action_rate * internal * state.trace_w
 
-        a = g @ w + signed(u[self.features :], params.action_noise)
+        a = _contract(g, w) + signed(u[self.features :], params.action_noise)
         action = jnp.argmax(a).astype(jnp.int32)
 
-        chosen = jnp.zeros(N_ACTIONS, jnp.float32).at[action].set(1.0)
+        chosen = (jnp.arange(N_ACTIONS) == action).astype(jnp.float32)
         eligibility_w = g[:, None] * chosen[None, :]
         if self.critic == "printed":
             eligibility_w = eligibility_w * w

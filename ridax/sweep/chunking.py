@@ -22,6 +22,11 @@ WORKING_FACTOR = 4
 SEED_ALIGN = 64
 
 
+def arenas_per_chunk(platform: str = "cpu", n_devices: int = 1) -> int:
+    """Arenas a chunk aims at on `n_devices` devices of `platform` (``ridax.run`` chunks as well)."""
+    return TARGET_ARENAS_PER_DEVICE.get(platform, TARGET_ARENAS_ACCELERATOR) * max(1, n_devices)
+
+
 def _shapes(config, steps: int) -> tuple[dict, int]:
     """Per-arena output shapes of the stored fields and the bytes of one arena (state + outputs)."""
     import jax
@@ -57,7 +62,7 @@ def auto_chunking(
         chunk_seeds = min(chunk_seeds, n_seeds)
         fit = max(1, memory // (2 * per_arena * chunk_seeds))
         return chunk_seeds, n_points if n_points <= fit else math.ceil(n_points / math.ceil(n_points / fit))
-    target = TARGET_ARENAS_PER_DEVICE.get(platform, TARGET_ARENAS_ACCELERATOR) * max(1, n_devices)
+    target = arenas_per_chunk(platform, n_devices)
     max_arenas = max(SEED_ALIGN, min(target, memory // (2 * per_arena)))
     if n_points * SEED_ALIGN <= max_arenas:
         chunk_points = n_points
