@@ -17,8 +17,9 @@ The file is a NumPy ``.npz`` (no pickles) holding:
 ``collided``: bool [K, T]; ``winner``: int8 [K, T] (0 the DA, k the k-th RI by rank, -1 a
   stopped vehicle); ``reinforcement``: float32 [K, T], the R the DA received;
 ``da_action``, ``action``: int32 [K, T], the DA's proposal and the move that was made
-  (0..4: L, LF, F, RF, R, :data:`ACTION_NAMES`); ``ri_active``: bool [K, T, p], ``ri_action``: int32 [K, T, p]:
-  each RI's activation and proposal; ``whiskers``: bool [K, T, 2], the whiskers testing the
+  (0..4: L, LF, F, RF, R, and the reflex-only 5 STAY, 6 FLASH: :data:`ACTION_NAMES`);
+  ``ri_active``: bool [K, T, p], ``ri_action``: int32 [K, T, p]: each RI's activation and
+  proposal; ``whiskers``: bool [K, T, 2], the whiskers testing the
   DA's proposal; ``sense_<name>``: float32 [K, T, n], the readings each step started from.
 
 Step t's readings, proposals and decision lead from pose t to pose t + 1.
@@ -35,6 +36,7 @@ import numpy as np
 
 from ridax._io import atomic_write
 from ridax.worlds.grid.arena import ACTIONS
+from ridax.worlds.grid.world import REFLEX_ACTIONS
 
 FORMAT = "ridax-telemetry"
 VERSION = 1
@@ -50,8 +52,9 @@ STEP_ARRAYS = (
     "ri_action",
     "whiskers",
 )
-#: The grid world's actions by index (7.2.2): a turn of -2..+2 eighths, then a move.
-ACTION_NAMES = ACTIONS
+#: The grid world's actions by index (7.2.2): a turn of -2..+2 eighths, then a move; then the
+#: reflex-only actions of the EMMA RIs (App. B).
+ACTION_NAMES = ACTIONS + REFLEX_ACTIONS
 
 
 class TelemetryError(ValueError):
