@@ -80,6 +80,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     _add_reading_arg(run)
+    _add_learner_arg(run, "task1's learning vehicles")
     run.add_argument(
         "--record",
         default=None,
@@ -162,6 +163,7 @@ def _parser() -> argparse.ArgumentParser:
     cmp.add_argument("--baseline", default=None, help="the variant the others are compared with (default: the first)")
     cmp.add_argument("--no-progress", action="store_true", help="no progress bar")
     _add_reading_arg(cmp)
+    _add_learner_arg(cmp, "every task compared")
     cmp.add_argument(
         "--out", default=None, help="directory for report.md, results.csv, results.json and learning_curves.png"
     )
@@ -200,6 +202,18 @@ def _parser() -> argparse.ArgumentParser:
 
     walker_command.add_parser(sub)
     return parser
+
+
+def _add_learner_arg(parser, which: str) -> None:
+    from ridax.learners import LEARNERS
+
+    parser.add_argument(
+        "--learner",
+        choices=sorted(name for name in LEARNERS if name != "forward"),
+        default=None,
+        help=f"the DA of {which} (default: each task's own; 3.3.3.1 compares the four), "
+        "with its default hyperparameters; a vehicle whose DA goes straight (task 0) keeps it",
+    )
 
 
 def _add_reading_arg(parser) -> None:
@@ -284,7 +298,9 @@ def _variant_configs(args):
         configs.append(
             (
                 label,
-                variant.config(arena=arena, sustain=args.sustain, readings=args.readings),
+                tasks.with_learner(
+                    variant.config(arena=arena, sustain=args.sustain, readings=args.readings), args.learner
+                ),
                 variant.thesis_values.get("collisions_per_100"),
             )
         )
@@ -622,6 +638,7 @@ def cmd_run(args) -> int:
         ("--load-teacher", args.load_teacher, ("task4",)),
         ("--sustain", args.sustain, ("task0", "task1")),
         ("--no-ri", args.no_ri or None, ("task0", "task1")),
+        ("--learner", args.learner, ("task1",)),
     ):
         if value is not None and args.task not in allowed:
             raise UsageError(f"{flag}: only for {' and '.join(allowed)}, not {args.task}")
@@ -704,7 +721,8 @@ def cmd_run(args) -> int:
         if summary["nonfinite_seeds"]:
             print(f"{'':<9} ({summary['nonfinite_seeds']} of {args.seeds} seeds' DAs went non-finite and are left out)")
     third = max(args.steps // 3, 1)
-    legend = [f"{label}: {_VEHICLES[label]}" for label, _, _ in runs if label in _VEHICLES]
+    da = f"{args.learner.upper() if args.learner != 'perceptron' else 'perceptron'}" if args.learner else "RRNN"
+    legend = [f"{label}: {_VEHICLES[label].replace('RRNN', da)}" for label, _, _ in runs if label in _VEHICLES]
     print("; ".join(legend + [f"thirds: steps 1-{third} and {args.steps - third + 1}-{args.steps}"]) + ".")
     if args.save_da:
         from ridax import reports
@@ -746,7 +764,9 @@ def cmd_compare(args) -> int:
         from ridax import readings as readings_lib
 
         readings = readings_lib.parse(args.reading)
-        configs = [tasks_lib.task(name).config(readings=readings) for name in args.tasks]  # unknown names fail here
+        configs = [  # unknown names fail here
+            tasks_lib.with_learner(tasks_lib.task(name).config(readings=readings), args.learner) for name in args.tasks
+        ]
         if args.seeds < 2:
             raise UsageError(f"--seeds: need at least 2 seeds to compare, got {args.seeds}")
         if args.steps is None:
@@ -774,7 +794,7 @@ def cmd_compare(args) -> int:
             flush=True,
         )
         variants = compare_lib.variants_from_run(
-            args.tasks, args.seeds, args.steps, progress=not args.no_progress, readings=readings
+            args.tasks, args.seeds, args.steps, progress=not args.no_progress, readings=readings, learner=args.learner
         )
         source = "runs"
     report = compare_lib.compare_variants(

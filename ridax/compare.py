@@ -565,7 +565,7 @@ class Variants(dict):
 
 
 def variants_from_run(
-    names: list[str], seeds, steps: int, progress: bool = False, readings=None
+    names: list[str], seeds, steps: int, progress: bool = False, readings=None, learner: str | None = None
 ) -> dict[str, np.ndarray]:
     """Run each named task (:data:`ridax.tasks.REGISTRY`) over ``seeds`` for ``steps`` steps
     (``record="bins"``) and return label (the task name) -> collisions per bin ``[S, B]``.
@@ -573,7 +573,8 @@ def variants_from_run(
     Every name is checked before anything runs: unknown or repeated names, fewer than two
     names, fewer than 2 seeds, or tasks with different ``bin_steps`` raise ValueError.
     ``progress``: a progress bar per task on stderr (``ridax.run(..., progress=True)``);
-    ``readings``: the :class:`ridax.readings.Readings` every task is built with.
+    ``readings``: the :class:`ridax.readings.Readings` every task is built with; ``learner``: a
+    name in :data:`ridax.learners.LEARNERS` to replace each learning DA with (default DAs kept).
     """
     import ridax
     from ridax import engine, tasks
@@ -584,7 +585,7 @@ def variants_from_run(
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:
         raise ValueError(f"tasks: each task may be named once, repeated: {', '.join(dup)}")
-    configs = {name: tasks.task(name).config(readings=readings) for name in names}
+    configs = {name: tasks.with_learner(tasks.task(name).config(readings=readings), learner) for name in names}
     seed_array = engine.seeds_array(seeds)
     if seed_array.size < 2:
         raise ValueError(f"seeds: need at least 2 seeds to compare, got {seed_array.size}")

@@ -325,6 +325,22 @@ def get(name: str) -> VehicleConfig:
     return task(name).config()
 
 
+def with_learner(config: VehicleConfig, learner) -> VehicleConfig:
+    """`config` with `learner` (a spec, or a name in :data:`ridax.learners.LEARNERS` with its
+    default hyperparameters) as its DA, in its pretraining phases too; None leaves it as it is,
+    and a DA that goes straight (task 0's) stays."""
+    from ridax import engine
+    from ridax.learners import LEARNERS
+
+    if learner is None or isinstance(config.learner, Forward):
+        return config
+    if isinstance(learner, str):
+        if learner not in LEARNERS:
+            raise ValueError(f"learner: unknown learner {learner!r}; known: {', '.join(sorted(LEARNERS))}")
+        learner = LEARNERS[learner]()
+    return engine._with_learner(config, learner)
+
+
 def task(name: str) -> Task:
     """The registry entry of a named task; ValueError for an unknown name."""
     if name not in REGISTRY:

@@ -65,6 +65,7 @@ def test_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path, capsys, extra
     [
         (["run", "task1", "--no-ri", "--sustain", "3"], "--sustain"),
         (["run", "task1", "--save-da", "same", "--out", "same"], "--save-da"),
+        (["run", "task2", "--learner", "mlp"], "--learner"),
     ],
 )
 def test_contradictory_flags_are_refused(tmp_path, capsys, monkeypatch, argv, field):
@@ -178,3 +179,12 @@ def test_a_sweep_runs_the_tasks_own_length_by_default(tmp_path):
 
     result = ridax.sweep("task2", seeds=2, out=tmp_path / "s", progress=False, grid=None)
     assert result.steps == 2000
+
+
+def test_another_learner_drives_the_task1_vehicles(capsys):
+    """--learner swaps every learning DA (RIDA's, DA-only's); the RI-only vehicle keeps going straight."""
+    code, out, _ = run_cli(
+        ["run", "task1", "--learner", "arp", "--seeds", "4", "--steps", "20", "--no-progress"], capsys
+    )
+    assert code == 0
+    assert "RIDA: the ARP DA with the collision RI" in out and "RRNN" not in out
