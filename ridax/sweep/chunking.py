@@ -11,9 +11,10 @@ import numpy as np
 from ridax.sweep.manifest import BIN_FIELDS, EXTRA_FIELDS
 
 #: What the chunk sizing aims at: arenas (seeds x grid points) per chunk and device. On the
-#: project's 2-core CPU, 2048-4096 arenas per device ran fastest (the carried state stays in
-#: cache; 16384 ran at half the speed); accelerators want large batches.
-TARGET_ARENAS_PER_DEVICE = {"cpu": 4096}
+#: project's 2-core CPU, with the RRNN's lean 2.3 KB state, task 1 ran at 2.3, 3.0 and 3.5 M
+#: steps/s at 1024, 4096 and 16384 arenas and 2.4 at 65536 (benchmarks/revisions.py,
+#: benchmarks/throughput.py); accelerators want large batches.
+TARGET_ARENAS_PER_DEVICE = {"cpu": 16384}
 TARGET_ARENAS_ACCELERATOR = 65536
 #: The memory a chunk may use per device (working set estimated as WORKING_FACTOR x the
 #: carried state plus the bins, two chunks in flight).
