@@ -5,7 +5,7 @@ __version__ = "0.1.0"
 from ridax import core, learners  # noqa: E402
 from ridax.worlds.grid import arena, sensors  # noqa: E402
 from ridax import protocols, reflexes, engine, tasks  # noqa: E402
-from ridax import checkpoint, compare, devices, playback, plots, stats, wrappers  # noqa: E402
+from ridax import checkpoint, compare, devices, emma, faults, playback, plots, stats, wrappers  # noqa: E402
 from ridax.engine import Params, Result, VehicleConfig, jit, make_run, run  # noqa: E402
 from ridax.compare import compare_variants  # noqa: E402
 from ridax.worlds.grid.env import ArenaEnv  # noqa: E402
@@ -17,6 +17,8 @@ __all__ = [
     "checkpoint",
     "compare",
     "devices",
+    "emma",
+    "faults",
     "playback",
     "plots",
     "stats",

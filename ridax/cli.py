@@ -81,6 +81,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     _add_reading_arg(run)
     _add_learner_arg(run, "task1's learning vehicles")
+    _add_fault_arg(run, "task0's and task1's vehicles (a vehicle without the target is not run)")
     run.add_argument(
         "--record",
         default=None,
@@ -216,6 +217,26 @@ def _add_learner_arg(parser, which: str) -> None:
     )
 
 
+def _add_fault_arg(parser, which: str) -> None:
+    parser.add_argument(
+        "--fault",
+        action="append",
+        default=[],
+        metavar="KIND:TARGET@STEP",
+        help=f"a fault scheduled inside the run of {which} (repeatable; 1.7 claim 3): KIND is remove or damage "
+        "(TARGET the DA or an RI, e.g. collision), or stuck, zeroed or noisy (a sensor: sonar, whiskers, light, "
+        "...); options ,scale=S and ,name=N; e.g. remove:collision@200, noisy:sonar@300,scale=0.2",
+    )
+
+
+def _with_faults(config, texts):
+    """`config` with the faults of ``--fault`` (ValueError, naming the text, for bad ones)."""
+    from ridax.faults import parse_fault
+
+    faults = tuple(parse_fault(text) for text in texts)
+    return config.replace(faults=config.faults + faults) if faults else config
+
+
 def _add_reading_arg(parser) -> None:
     parser.add_argument(
         "--reading",
@@ -260,6 +281,7 @@ def _add_sweep_parser(sub) -> None:
         metavar="NAME=V1,V2,...",
         help="a hyperparameter and its values (repeat for a cartesian product)",
     )
+    _add_fault_arg(swp, "every grid point; sweep its step as faults.NAME.at (NAME: KIND-TARGET by default)")
     swp.add_argument("--out", required=True, help="the sweep directory (created, or resumed)")
     swp.add_argument(
         "--chunk-seeds", default=None, help="seeds per chunk (default: from the sizes, or the stored chunking)"
@@ -292,19 +314,23 @@ def _variant_configs(args):
 
     arena = arena_lib.load(args.arena) if args.arena else arena_lib.thesis()
     entry = tasks.task(args.task)
-    configs = []
+    configs, lacking = [], []
     for label, name in entry.no_ri_variants if args.no_ri else entry.variants:
         variant = tasks.task(name)
-        configs.append(
-            (
-                label,
-                tasks.with_learner(
-                    variant.config(arena=arena, sustain=args.sustain, readings=args.readings), args.learner
-                ),
-                variant.thesis_values.get("collisions_per_100"),
-            )
+        config = tasks.with_learner(
+            variant.config(arena=arena, sustain=args.sustain, readings=args.readings), args.learner
         )
-    return configs
+        try:
+            config = _with_faults(config, args.fault)
+        except ValueError as error:
+            if "is not a component" not in str(error) and "is not a sensor" not in str(error):
+                raise
+            lacking.append((label, error))  # e.g. DA-only has no collision RI to remove
+            continue
+        configs.append((label, config, variant.thesis_values.get("collisions_per_100")))
+    if lacking and not configs:
+        raise lacking[0][1]
+    return configs, [f"{label}: not run ({error})" for label, error in lacking]
 
 
 #: What the task-0/1 table's vehicle names mean.
@@ -639,6 +665,7 @@ def cmd_run(args) -> int:
         ("--sustain", args.sustain, ("task0", "task1")),
         ("--no-ri", args.no_ri or None, ("task0", "task1")),
         ("--learner", args.learner, ("task1",)),
+        ("--fault", args.fault or None, ("task0", "task1")),
     ):
         if value is not None and args.task not in allowed:
             raise UsageError(f"{flag}: only for {' and '.join(allowed)}, not {args.task}")
@@ -679,12 +706,19 @@ def cmd_run(args) -> int:
     if args.task == "task0" and (args.save_da or args.load_da):
         raise UsageError(f"{'--save-da' if args.save_da else '--load-da'}: task0's vehicle has no learning DA")
     _check_output_paths(args)
-    configs = _variant_configs(args)
+    configs, not_run = _variant_configs(args)
     out = Path(args.out) if args.out else None
-    from ridax import engine as engine_lib
+    from ridax import engine as engine_lib, faults as faults_lib
 
-    for _, config, _ in configs:  # too many seeds for this machine: one line, before anything runs
+    for (
+        _,
+        config,
+        _,
+    ) in configs:  # too many seeds for this machine, a fault past the end: one line, before anything runs
         engine_lib.check_memory(config, args.seeds, args.steps)
+        faults_lib.check_schedule(config, args.steps)
+    for line in not_run:
+        print(line, flush=True)
     learners, loaded_history = {}, []
     if args.load_da:
         from ridax import engine, reports
@@ -869,9 +903,10 @@ def cmd_sweep(args) -> int:
                 "and then ridax.sweep(...) from Python (README, 'On a GPU cluster or a TPU pod')"
             )
         jax.distributed.initialize(**kwargs)
+    task = _with_faults(tasks_lib.get(args.task), args.fault) if args.fault else args.task
     try:
         result = sweep_lib.sweep(
-            args.task,
+            task,
             seeds,
             steps,
             grid=grid,

@@ -36,7 +36,7 @@ import jax.numpy as jnp
 import numpy as np
 from flax import struct
 
-from ridax import _validate, core, rng
+from ridax import _validate, core, faults as fault_lib, rng
 from ridax.worlds.grid import arena as arena_lib, sensors
 from ridax.devices import resolve as resolve_devices, shard_seeds
 from ridax.core import Teacher
@@ -87,6 +87,9 @@ class VehicleConfig:
         turn always does (``ridax.readings``, ``blocked_da_move``).
       predator: None, or a :class:`ridax.worlds.grid.world.Predator`: a moving object that
         patrols a path of cells (App. B, EMMA III), sensed as ``senses["predator"]``.
+      faults: a tuple of :class:`ridax.faults.Fault`, scheduled inside the compiled run: the DA,
+        an RI or a sensor removed or damaged from a given step (graceful degradation, 1.7
+        claim 3, fig. 3-15).
     """
 
     name: str
@@ -109,6 +112,7 @@ class VehicleConfig:
     pretrain: tuple = ()
     blocked_da_move: str = "stay"
     predator: Any = None
+    faults: tuple = ()
 
     def __post_init__(self):
         if self.predator is not None:
@@ -125,6 +129,12 @@ class VehicleConfig:
             raise ValueError(
                 f"learner: {self.learner!r} is not a learner (it needs name, n_noise, n_init, params, init and step; "
                 "e.g. ridax.learners.RRNN())"
+            )
+        n_actions = getattr(self.learner, "n_actions", arena_lib.N_ACTIONS)
+        if n_actions != arena_lib.N_ACTIONS:
+            raise ValueError(
+                f"learner: {self.learner.name} proposes one of {n_actions} actions, but the grid world has "
+                f"{arena_lib.N_ACTIONS} moves ({', '.join(arena_lib.ACTIONS)}); give it n_actions={arena_lib.N_ACTIONS}"
             )
         if not isinstance(self.reflexes, tuple):
             raise ValueError("reflexes: expected a tuple of reflexes")
@@ -183,6 +193,7 @@ class VehicleConfig:
         _validate.integer("middle_max", self.middle_max, lo=self.near_max)
         _validate.choice("rng", self.rng, rng.GENERATORS)
         _validate.integer("bin_steps", self.bin_steps, lo=1)
+        fault_lib.check_faults(self.faults, [r.name for r in self.reflexes], tuple(world.senses_spec()))
 
     def replace(self, **changes) -> "VehicleConfig":
         """A copy with ``changes``. A new ``arena`` without a new ``start`` moves a start that was
@@ -246,6 +257,7 @@ class VehicleConfig:
             reflexes=tuple(r.params() for r in self.ranked_reflexes),
             collision_reinforcement=jnp.float32(self.collision_reinforcement),
             shaping=tuple(r.params() for r in self.ranked_shaping),
+            faults=tuple(f.params() for f in self.faults),
         )
 
 
@@ -260,6 +272,7 @@ class Params:
     reflexes: tuple
     collision_reinforcement: jnp.ndarray
     shaping: tuple = ()
+    faults: tuple = ()  # ridax.faults.FaultParams, one per VehicleConfig.faults
 
 
 @struct.dataclass
@@ -277,6 +290,7 @@ class VehicleState:
     protocol: Any = None  # the protocol's state (ridax.protocols.LegsState), None without one
     nonfinite_at: jnp.ndarray = -1  # int32 [], the step its DA's state first held a NaN or inf (-1: never)
     world: Any = None  # the world's moving objects (a PredatorState), None without any
+    faults: tuple = ()  # per fault: a stuck sensor's reading or a removed DA's state, else None (ridax.faults)
 
 
 @struct.dataclass
@@ -392,6 +406,7 @@ def make_vehicle(config: VehicleConfig, record_telemetry: bool = False):
     generator = config.rng
     protocol = config.protocol
     light_cell = config.light_cell
+    faults = config.faults
 
     def init(seed, params: Params, learner_state=None, reflex_states=None) -> VehicleState:
         seed = jnp.asarray(seed, jnp.uint32)
@@ -417,6 +432,7 @@ def make_vehicle(config: VehicleConfig, record_telemetry: bool = False):
             protocol=protocol.init() if protocol is not None else None,
             nonfinite_at=jnp.where(all_finite((learner_state, reflex_states)), -1, 0).astype(jnp.int32),
             world=world.init_objects(),
+            faults=fault_lib.init_state(faults, world.senses_spec(), learner_state),
         )
 
     def noise(components, seed, t, stream):
@@ -427,12 +443,33 @@ def make_vehicle(config: VehicleConfig, record_telemetry: bool = False):
         pose = Pose(row=state.row, col=state.col, heading=state.heading)
         senses = world.sense(pose, state.world)
         probe = world.probe(pose)
+        sensed_probe, step_learner, learner_state, step_reflexes, fault_states = (
+            probe,
+            learner,
+            state.learner,
+            reflexes,
+            state.faults,
+        )
+        if faults:  # what the faulted components see and do (ridax.faults); `probe` stays the world's
+            senses, sensed_probe, step_learner, learner_state, step_reflexes, fault_states = fault_lib.apply(
+                faults,
+                params.faults,
+                state.faults,
+                state.t,
+                state.seed,
+                generator,
+                senses,
+                probe,
+                learner,
+                state.learner,
+                reflexes,
+            )
         agent = core.RidaState(
-            learner=state.learner, reflexes=state.reflexes, reinforcement=state.reinforcement, teacher=state.teacher
+            learner=learner_state, reflexes=state.reflexes, reinforcement=state.reinforcement, teacher=state.teacher
         )
         decision, agent = core.rida_step(
-            learner,
-            reflexes,
+            step_learner,
+            step_reflexes,
             params.learner,
             params.reflexes,
             agent,
@@ -440,14 +477,17 @@ def make_vehicle(config: VehicleConfig, record_telemetry: bool = False):
             senses,
             rng.uniform(generator, state.seed, t1, rng.STREAM_LEARNER, (learner.n_noise,)),
             noise(reflexes, state.seed, t1, rng.STREAM_REFLEX),
-            probe,
+            sensed_probe,
         )
         action, winner = decision.action, decision.winner
         da_contact = probe(decision.da_action)["whiskers"].any()
         if reflexes:
             # A collision is counted when the move that reached the winner was tried and hit.
             index = jnp.maximum(winner - 1, 0)
-            contacts = jnp.stack([probed["whiskers"].any() for probed in decision.probes])
+            if fault_lib.faults_whiskers(faults):  # the RIs felt faulted whiskers; count the true contacts
+                contacts = jnp.stack([probe(b)["whiskers"].any() for b in fault_lib.cascade_belows(decision)])
+            else:
+                contacts = jnp.stack([probed["whiskers"].any() for probed in decision.probes])
             preempts = jnp.stack([jnp.asarray(p.preempts, bool) for p in decision.proposals])
             tried_contact = jnp.where(winner > 0, contacts[index] & ~preempts[index], da_contact)
         else:
@@ -461,7 +501,7 @@ def make_vehicle(config: VehicleConfig, record_telemetry: bool = False):
             senses,
             decision.da_action,
             noise(shaping, state.seed, t1, rng.STREAM_SHAPING),
-            probe,
+            sensed_probe,
         )
 
         # A DA whose state holds a NaN or inf stops the vehicle from the step it is found: it
@@ -498,6 +538,7 @@ def make_vehicle(config: VehicleConfig, record_telemetry: bool = False):
             protocol=protocol_state,
             nonfinite_at=nonfinite_at,
             world=world.advance(state.world, Pose(row=state.row, col=state.col, heading=state.heading), action, pose),
+            faults=fault_states,
         )
         record = StepRecord(
             collided=collided,
@@ -511,7 +552,7 @@ def make_vehicle(config: VehicleConfig, record_telemetry: bool = False):
             record = record.replace(
                 telemetry=Telemetry(
                     senses={k: v.astype(jnp.float32) for k, v in senses.items()},
-                    whiskers=probe(decision.da_action)["whiskers"],
+                    whiskers=sensed_probe(decision.da_action)["whiskers"],
                     da_action=jnp.asarray(decision.da_action, jnp.int32),
                     action=jnp.asarray(action, jnp.int32),
                     ri_active=jnp.stack([jnp.asarray(p.active, bool) for p in decision.proposals])
@@ -622,6 +663,7 @@ def make_run_one(config: VehicleConfig, steps: int, record: str = "full"):
     ``policy_states``: {name: state} for trained-DA RIs (``from_policy``), used instead of
     training them, and required for those without ``trained_on``.
     """
+    fault_lib.check_schedule(config, steps)
     init, step = make_vehicle(config, record_telemetry=record == "telemetry")
     n_components = len(config.reflexes) + 1
     width = config.bin_steps
@@ -652,6 +694,7 @@ def make_run_one(config: VehicleConfig, steps: int, record: str = "full"):
         if remainder:
             state, (bins, records) = run_bin(state, params, remainder)
             pieces.append((jax.tree.map(lambda a: a[None], bins), records))
+        state = fault_lib.finish(config.faults, params.faults, state)  # a removed DA's state: as removed
         bins = jax.tree.map(lambda *xs: jnp.concatenate(xs), *[p[0] for p in pieces])
         full = {}
         if keep_steps:
@@ -830,9 +873,9 @@ def warn_divergence(config: VehicleConfig, params=None) -> list[str]:
     return messages
 
 
-def _with_learner(config: VehicleConfig, learner) -> VehicleConfig:
+def with_learner(config: VehicleConfig, learner) -> VehicleConfig:
     """`config` with its DA spec (and its pretraining phases', which must match) replaced."""
-    phases = tuple((_with_learner(phase, learner), steps) for phase, steps in config.pretrain)
+    phases = tuple((with_learner(phase, learner), steps) for phase, steps in config.pretrain)
     return config.replace(learner=learner, pretrain=phases)
 
 
@@ -842,7 +885,7 @@ def generalised(config: VehicleConfig, varying) -> VehicleConfig:
     (the RRNN's lean trace at feature_trace = 0) is given its general form there."""
     general = getattr(config.learner, "general", None)
     learner = general(frozenset(varying)) if general is not None else config.learner
-    return config if learner == config.learner else _with_learner(config, learner)
+    return config if learner == config.learner else with_learner(config, learner)
 
 
 def varying_learner_fields(config: VehicleConfig, params) -> frozenset:
@@ -993,9 +1036,9 @@ def run(
         beside it, so they are the same as in one batch.
       chunk_seeds: run the seeds in chunks of this many (the last one padded), e.g. to bound
         the working memory. Default: one batch up to twice ``ridax.sweep``'s arenas per device
-        and chunk (4096 on a CPU, whose cache then holds a chunk's state; 65536 on an
-        accelerator), more seeds in chunks of about that many per device (or the progress
-        bar's chunks, if smaller).
+        and chunk (16384 on a CPU, 65536 on an accelerator: the fastest batches measured),
+        more seeds in chunks of about that many per device (or the progress bar's chunks,
+        if smaller).
     Returns:
       :class:`Result`, seed axis first, in the order of `seeds`.
     """
@@ -1010,6 +1053,7 @@ def run(
     n_seeds = len(seed_array)
     devices = resolve_devices(devices)
     params = check_params(config, params)
+    fault_lib.check_schedule(config, int(steps), params)
     config = generalised(config, varying_learner_fields(config, params))
     warn_divergence(config, params)
     if learner is not None:

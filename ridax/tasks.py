@@ -338,7 +338,7 @@ def with_learner(config: VehicleConfig, learner) -> VehicleConfig:
         if learner not in LEARNERS:
             raise ValueError(f"learner: unknown learner {learner!r}; known: {', '.join(sorted(LEARNERS))}")
         learner = LEARNERS[learner]()
-    return engine._with_learner(config, learner)
+    return engine.with_learner(config, learner)
 
 
 def task(name: str) -> Task:

@@ -199,3 +199,32 @@ def test_replacing_the_arena_moves_the_start_to_the_new_maps_S():
     assert tasks.task1(arena=my_map).replace(arena=plain).start == (2, 2, heading)  # no S: the thesis's cell
     moved = tasks.task1().replace(start=(3, 3, 4))
     assert moved.replace(arena=plain).start == (3, 3, 4)  # a start the user chose stays
+
+
+# --- faults and learners (the general claims) ---------------------------------------------
+
+
+def test_a_learner_whose_actions_do_not_match_the_world_is_refused():
+    with pytest.raises(ValueError, match="learner: mlp proposes one of 4 actions, but the grid world has 5"):
+        tasks.task1(learner=learners.MLP(n_actions=4))
+
+
+@pytest.mark.parametrize(
+    "argv,message",
+    [
+        (["--fault", "remove:collision@100"], "faults\\[0\\].at: step 100 is not before the run's end \\(100 steps\\)"),
+        (["--fault", "remove:bumper@10"], "faults\\[0\\].target: 'bumper' is not a component"),
+        (["--fault", "stuck:compass@10"], "faults\\[0\\].target: 'compass' is not a sensor"),
+        (["--fault", "explode:collision@10"], "kind 'explode' is not one of"),
+    ],
+)
+def test_bad_faults_are_one_line_exit_2_before_running(capsys, argv, message):
+    """A fault after the run ends, on a component or sensor the vehicle lacks, or of an unknown
+    kind: a ValueError in Python, exit 2 and one line on the command line, nothing run."""
+    assert cli.main(["run", "task1", "--seeds", "2", "--no-progress"] + argv) == 2
+    captured = capsys.readouterr()
+    assert captured.out == "" and captured.err.count("\n") == 1
+    assert __import__("re").search(message, captured.err), captured.err
+    with pytest.raises(ValueError, match=message):
+        fault = ridax.faults.parse_fault(argv[1])
+        ridax.run(tasks.task1().replace(faults=(fault,)), seeds=2, steps=100)

@@ -188,3 +188,18 @@ def test_another_learner_drives_the_task1_vehicles(capsys):
     )
     assert code == 0
     assert "RIDA: the ARP DA with the collision RI" in out and "RRNN" not in out
+
+
+def test_a_fault_and_its_step_sweep_from_the_command_line(tmp_path, capsys):
+    def argv(steps, out):
+        return ["sweep", "task1", "--seeds", "4", "--steps", "40", "--fault", "remove:collision@10", "--grid"] + [
+            f"faults.remove-collision.at={steps}",
+            "--out",
+            str(tmp_path / out),
+            "--no-progress",
+        ]
+
+    code, _, err = run_cli(argv("10,20", "s"), capsys)
+    assert code == 0, err
+    code, _, err = run_cli(argv("10,40", "t"), capsys)  # a grid point past the run's end
+    assert code == 2 and "is not before the run's end" in err and not (tmp_path / "t").exists()

@@ -20,6 +20,10 @@ def _key_name(key) -> str:
     return str(key)
 
 
+#: Tuple fields of ``config.params()`` whose leaves are named ``<field>.<component name>.<leaf>``.
+_PREFIXED = ("faults",)
+
+
 def _components(config, field: str) -> tuple:
     """The static specs behind ``params().<field>`` (a tuple field: reflexes, critics)."""
     return getattr(config, f"ranked_{field}", None) or tuple(getattr(config, field, ()))
@@ -37,7 +41,8 @@ def _param_table(config) -> dict[str, dict]:
         head = keys[0]
         if isinstance(getattr(config, head, None), tuple) and len(keys) >= 2 and keys[1].isdigit():
             component = _components(config, head)[int(keys[1])]
-            name = ".".join([component.name] + keys[2:])
+            # a fault's name is free, so its leaves are faults.<name>.at, apart from the RIs' <name>.<field>
+            name = ".".join(([head] if head in _PREFIXED else []) + [component.name] + keys[2:])
             spec = (head, int(keys[1]), tuple(keys[2:]))
         else:
             name = ".".join(keys)

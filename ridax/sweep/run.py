@@ -111,6 +111,9 @@ def sweep(
     layout = _layout(n_seeds, n_points, chunk_seeds, chunk_points)
     record = _record(task_name, config, steps, seed_info, grid, layout, shapes)
     grid_params = _grid_params(config, points)
+    from ridax.faults import check_schedule
+
+    check_schedule(config, steps, grid_params)
     from ridax.engine import warn_divergence
 
     warn_divergence(config, grid_params)
