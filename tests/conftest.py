@@ -1,11 +1,31 @@
-"""Shared fixtures: the thesis arena and task configurations, and their runs, computed once."""
+"""Shared fixtures: the thesis arena and task configurations, and their runs, computed once.
+
+Compiled programs go to JAX's persistent compilation cache (a folder in the temp dir, shared by
+the xdist workers and the subprocesses tests start), so a program that several tests build is
+compiled once per machine; set ``JAX_COMPILATION_CACHE_DIR`` to move it, or to "" for none."""
 
 from __future__ import annotations
 
-import pytest
+import os
+import tempfile
+from pathlib import Path
 
-import ridax
+# before jax is imported, so the workers' subprocesses inherit it too
+os.environ.setdefault("JAX_COMPILATION_CACHE_DIR", str(Path(tempfile.gettempdir()) / f"ridax-tests-xla-{os.getuid()}"))
+os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "0.5")
+
+import pytest  # noqa: E402
+
+import jax  # noqa: E402
+
+import ridax  # noqa: E402
 from helpers import N_SEEDS, STEPS
+
+if os.environ["JAX_COMPILATION_CACHE_DIR"]:  # in case a plugin imported jax before the variable was set
+    jax.config.update("jax_compilation_cache_dir", os.environ["JAX_COMPILATION_CACHE_DIR"])
+    jax.config.update(
+        "jax_persistent_cache_min_compile_time_secs", float(os.environ["JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS"])
+    )
 
 
 @pytest.fixture(scope="session")
