@@ -59,3 +59,24 @@ def no_compiling(monkeypatch):
 
     for name in ("make_run", "_compiled", "_compiled_grid"):
         monkeypatch.setattr(engine, name, refuse)
+
+
+#: The files that take longest (seconds of test time on the project's 2-core machine, cold
+#: compilation cache): run first, so pytest-xdist's workers (one file each) finish together.
+HEAVY_FILES = {
+    "test_light_tasks.py": 230,
+    "test_walker.py": 120,
+    "test_readme.py": 115,
+    "test_engine.py": 100,
+    "test_sweep.py": 85,
+    "test_cli.py": 60,
+    "test_fixtures.py": 60,
+    "test_telemetry.py": 50,
+    "test_health.py": 50,
+    "test_reproduce.py": 50,
+    "test_embedding.py": 40,
+}
+
+
+def pytest_collection_modifyitems(config, items):
+    items.sort(key=lambda item: -HEAVY_FILES.get(item.path.name, 0))  # stable: order within a file kept
