@@ -919,7 +919,8 @@ def check_params(config: VehicleConfig, params) -> Params:
     from ridax.sweep.grid import check_values  # the sweep's range checks, for the same fields
 
     check_values(config, params)
-    return params
+    # as jax arrays, like config.params()'s, so NumPy leaves do not compile a second program
+    return jax.tree.map(jnp.asarray, params)
 
 
 def learner_template(config: VehicleConfig):

@@ -355,3 +355,18 @@ def test_many_seeds_run_in_cache_sized_chunks_by_default(monkeypatch):
     assert calls
     for a, b in zip(jax.tree.leaves(whole), jax.tree.leaves(chunked)):
         assert a.shape == b.shape and np.array_equal(np.asarray(a), np.asarray(b))
+
+
+def test_params_with_numpy_leaves_reuse_the_compiled_program():
+    """A params pytree of NumPy leaves (as ``ridax.sweep.grid.set_param`` gives) runs through the
+    program compiled for ``config.params()``'s jax arrays, not a second one."""
+    from ridax.sweep.grid import set_param
+
+    config = tasks.task1()
+    ridax.run(config, seeds=3, steps=20, record="bins")
+    compiled = ridax.engine._compiled(config, 20, "bins")
+    before = compiled._cache_size()
+    params = set_param(config, config.params(), "learner.action_rate", 0.3)
+    assert isinstance(jax.tree.leaves(params)[1], np.ndarray)
+    ridax.run(config, seeds=3, steps=20, record="bins", params=params)
+    assert compiled._cache_size() == before
