@@ -229,12 +229,15 @@ def _add_fault_arg(parser, which: str) -> None:
     )
 
 
-def _with_faults(config, texts):
-    """`config` with the faults of ``--fault`` (ValueError, naming the text, for bad ones)."""
+def _with_faults(config, faults: tuple):
+    """`config` with ``faults`` (parsed ``--fault`` texts) added; ValueError names a bad one."""
+    return config.replace(faults=config.faults + faults) if faults else config
+
+
+def _parse_faults(texts) -> tuple:
     from ridax.faults import parse_fault
 
-    faults = tuple(parse_fault(text) for text in texts)
-    return config.replace(faults=config.faults + faults) if faults else config
+    return tuple(parse_fault(text) for text in texts)
 
 
 def _add_reading_arg(parser) -> None:
@@ -314,23 +317,22 @@ def _variant_configs(args):
 
     arena = arena_lib.load(args.arena) if args.arena else arena_lib.thesis()
     entry = tasks.task(args.task)
+    faults = _parse_faults(args.fault)
     configs, lacking = [], []
     for label, name in entry.no_ri_variants if args.no_ri else entry.variants:
         variant = tasks.task(name)
         config = tasks.with_learner(
             variant.config(arena=arena, sustain=args.sustain, readings=args.readings), args.learner
         )
-        try:
-            config = _with_faults(config, args.fault)
-        except ValueError as error:
-            if "is not a component" not in str(error) and "is not a sensor" not in str(error):
-                raise
-            lacking.append((label, error))  # e.g. DA-only has no collision RI to remove
+        present = {"DA", *(r.name for r in config.reflexes), *config.world.senses_spec()}
+        missing = sorted({f.target for f in faults} - present)
+        if missing:  # e.g. DA-only has no collision RI to remove
+            lacking.append((label, config, missing))
             continue
-        configs.append((label, config, variant.thesis_values.get("collisions_per_100")))
+        configs.append((label, _with_faults(config, faults), variant.thesis_values.get("collisions_per_100")))
     if lacking and not configs:
-        raise lacking[0][1]
-    return configs, [f"{label}: not run ({error})" for label, error in lacking]
+        _with_faults(lacking[0][1], faults)  # raises the vehicle's own error, naming the fault
+    return configs, [f"{label}: not run (it has no {', '.join(map(repr, missing))})" for label, _, missing in lacking]
 
 
 #: What the task-0/1 table's vehicle names mean.
@@ -755,7 +757,7 @@ def cmd_run(args) -> int:
         if summary["nonfinite_seeds"]:
             print(f"{'':<9} ({summary['nonfinite_seeds']} of {args.seeds} seeds' DAs went non-finite and are left out)")
     third = max(args.steps // 3, 1)
-    da = f"{args.learner.upper() if args.learner != 'perceptron' else 'perceptron'}" if args.learner else "RRNN"
+    da = {None: "RRNN", "perceptron": "perceptron"}.get(args.learner, str(args.learner).upper())
     legend = [f"{label}: {_VEHICLES[label].replace('RRNN', da)}" for label, _, _ in runs if label in _VEHICLES]
     print("; ".join(legend + [f"thirds: steps 1-{third} and {args.steps - third + 1}-{args.steps}"]) + ".")
     if args.save_da:
@@ -903,7 +905,7 @@ def cmd_sweep(args) -> int:
                 "and then ridax.sweep(...) from Python (README, 'On a GPU cluster or a TPU pod')"
             )
         jax.distributed.initialize(**kwargs)
-    task = _with_faults(tasks_lib.get(args.task), args.fault) if args.fault else args.task
+    task = _with_faults(tasks_lib.get(args.task), _parse_faults(args.fault)) if args.fault else args.task
     try:
         result = sweep_lib.sweep(
             task,

@@ -4,6 +4,7 @@ before anything is compiled, allocated or written."""
 from __future__ import annotations
 
 import json
+import re
 
 import jax.numpy as jnp
 import pytest
@@ -224,7 +225,7 @@ def test_bad_faults_are_one_line_exit_2_before_running(capsys, argv, message):
     assert cli.main(["run", "task1", "--seeds", "2", "--no-progress"] + argv) == 2
     captured = capsys.readouterr()
     assert captured.out == "" and captured.err.count("\n") == 1
-    assert __import__("re").search(message, captured.err), captured.err
+    assert re.search(message, captured.err), captured.err
     with pytest.raises(ValueError, match=message):
         fault = ridax.faults.parse_fault(argv[1])
         ridax.run(tasks.task1().replace(faults=(fault,)), seeds=2, steps=100)

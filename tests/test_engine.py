@@ -349,10 +349,16 @@ def test_many_seeds_run_in_cache_sized_chunks_by_default(monkeypatch):
 
     config = tasks.task1()
     whole = ridax.run(config, seeds=9, steps=20)
-    calls = []
-    monkeypatch.setattr(chunking, "arenas_per_chunk", lambda platform, n: calls.append(n) or 2)
+    compiled, batches = ridax.engine._compiled, []
+
+    def counting(*key):
+        run_fn = compiled(*key)
+        return lambda seeds, *rest: batches.append(len(seeds)) or run_fn(seeds, *rest)
+
+    monkeypatch.setattr(chunking, "arenas_per_chunk", lambda platform, n: 2)
+    monkeypatch.setattr(ridax.engine, "_compiled", counting)
     chunked = ridax.run(config, seeds=9, steps=20)
-    assert calls
+    assert len(batches) == 5 and set(batches) == {2}  # ceil(9 / 2) chunks of 2, the last padded
     for a, b in zip(jax.tree.leaves(whole), jax.tree.leaves(chunked)):
         assert a.shape == b.shape and np.array_equal(np.asarray(a), np.asarray(b))
 
