@@ -98,7 +98,7 @@ NUMERIC_FIELDS = tuple(f.name for f in dataclasses.fields(RRNNParams))
 def _contract(x, m):
     """x @ m for x [k] and m [k, j] as a product and a sum over k: the same floats as the dot
     here, but vmapped it fuses into the elementwise loops instead of a batched dot per vehicle
-    (1.3x the task-1 step on the CPU)."""
+    (with the lean layout, 1.5-1.8x the task-1 step on the CPU: README, Speed)."""
     return jnp.sum(x[:, None] * m, axis=0)
 
 
