@@ -192,7 +192,8 @@ _choose = jax.jit(arp_lib.choose)
 
 @settings(max_examples=60, deadline=None)
 @given(
-    h=hnp.arrays(np.float32, 5, elements=st.floats(-5, 5, width=32)),
+    # no subnormals: XLA:CPU flushes them to zero, so 1e-45 and 0 tie there
+    h=hnp.arrays(np.float32, 5, elements=st.floats(-5, 5, width=32, allow_subnormal=False)),
     fire=hnp.arrays(np.bool_, 5),
     u=st.floats(0, 1, width=32, exclude_max=True),
 )
