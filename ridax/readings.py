@@ -58,13 +58,16 @@ READINGS = {
         ),
         Reading(
             "blocked_da_move",
-            ("stay", "turn", "turn-in-performance"),
-            "stay",
+            ("stay", "turn", "turn-in-performance", "deflect", "deflect-in-performance"),
+            "deflect-in-performance",
             ("task1", "task2", "task3", "task4"),
-            "a DA move into a wall: the vehicle keeps its cell and heading (stay), turns in place as a reflex's "
-            "blocked turn does (turn), or turns only in task 4's performance phase",
+            "a DA move into a wall: the vehicle keeps its cell and heading (stay); turns in place as a reflex's "
+            "blocked turn does, a blocked F keeping its pose (turn); or turns in place and a blocked F turns one "
+            "heading unit away from the touched whisker (deflect), so no blocked move leaves the pose as it was; "
+            "the -in-performance choices do so only in task 4's performance phase and stay elsewhere",
             '7.4.3: the DA-only vehicle "continued to collide until virtually the end of the trial"; 7.7.3: the '
-            'perceptron "quickly discovered a collision-free path"',
+            'perceptron "quickly discovered a collision-free path and repeated it", "only one collision occurred '
+            '... when the vehicle was released"',
         ),
         Reading(
             "leg_cap",
@@ -89,6 +92,28 @@ READINGS = {
             ("task4",),
             "task 4's instructor: the RRNN trained on task 1 (sonar only) or on task 2 (sonar and light)",
             '7.7.1: "a reinforcement collision avoidance RI based on the DA created in Test 2 Trial 1"',
+        ),
+        Reading(
+            "teacher_light",
+            ("zeros", "dark", "ring"),
+            "zeros",
+            ("task4",),
+            "what the light inputs of a task-2 instructor read in task 4, whose vehicle has no light sensors: "
+            "no signal (zeros), every sensor far (dark: what the ring reads where it sees no light), or the light "
+            "ring itself, against 7.7.2 (ring)",
+            '7.7.2: the RI "received sensory input from all the sonar sensors", "Whiskers and sonar were the only '
+            'sensors employed in the test"; App. D: vehicle 4 "was equipped with a sonar semi-ring and contact '
+            'sensors only"',
+        ),
+        Reading(
+            "task4_start",
+            ("task1", "table-7-1", "random"),
+            "task1",
+            ("task4",),
+            "task 4's start (training and performance phases): task 1's (2,2,0), the map's start cell (on the "
+            "thesis arena the light's cell, which no task-4 sensor sees under teacher_light=zeros or dark), "
+            "Table 7-1's first start (3,2,7), or a random free pose per seed",
+            "7.7 gives no start for task 4; 7.3.3: tasks 0 and 1 start at (2,2,0); 7.5.3: task 2 starts at (3,2,7)",
         ),
         Reading(
             "light_detect",
@@ -149,6 +174,8 @@ class Readings:
     leg_cap: str = READINGS["leg_cap"].default
     goal_radius: str = READINGS["goal_radius"].default
     teacher: str = READINGS["teacher"].default
+    teacher_light: str = READINGS["teacher_light"].default
+    task4_start: str = READINGS["task4_start"].default
     light_detect: str = READINGS["light_detect"].default
     task3_start: str = READINGS["task3_start"].default
     jog: str = READINGS["jog"].default

@@ -30,7 +30,7 @@ from flax import struct
 from ridax import _validate
 from ridax.core.types import Proposal
 from ridax.worlds.grid.arena import ACTIONS
-from ridax.worlds.grid.sensors import INPUT_SIZES
+from ridax.worlds.grid.sensors import INPUT_SIZES, N_LEVELS, N_RING
 
 
 @struct.dataclass
@@ -292,6 +292,12 @@ class LightAvoidingReflex(_LightReflex):
         return proposal, new_state
 
 
+#: What a trained-DA RI's input group reads where the vehicle has no sensor for it (static):
+#: "zeros", no signal on any of its units; "dark", each ring sensor's farthest level (what a
+#: sensor present that sees nothing reads: the light ring's "far").
+UNSENSED_READS = ("zeros", "dark")
+
+
 @dataclasses.dataclass(frozen=True)
 class PolicyReflex:
     """A trained DA acting as an RI (7.7.2, vehicle 4): see :func:`from_policy`."""
@@ -302,6 +308,8 @@ class PolicyReflex:
     rank: int = 1
     punishment: float = -1.0
     name: str = "teacher"
+    unsensed: tuple[str, ...] = ()
+    unsensed_reads: str = "zeros"
     n_noise = 0
 
     def __post_init__(self):
@@ -309,6 +317,11 @@ class PolicyReflex:
         _validate.number(f"reflex {self.name}.punishment", self.punishment, -1e6, 1e6)
         if not isinstance(self.inputs, tuple) or not self.inputs or any(n not in INPUT_SIZES for n in self.inputs):
             raise ValueError(f"reflex {self.name}.inputs: {self.inputs!r}; each must be one of {sorted(INPUT_SIZES)}")
+        if not isinstance(self.unsensed, tuple) or any(n not in self.inputs for n in self.unsensed):
+            raise ValueError(
+                f"reflex {self.name}.unsensed: {self.unsensed!r}; each must be one of its inputs {self.inputs}"
+            )
+        _validate.choice(f"reflex {self.name}.unsensed_reads", self.unsensed_reads, UNSENSED_READS)
         if not isinstance(self.trained_on, tuple):
             raise ValueError(f"reflex {self.name}.trained_on: expected a tuple of (VehicleConfig, steps) pairs")
         for i, phase in enumerate(self.trained_on):
@@ -328,7 +341,7 @@ class PolicyReflex:
 
     @property
     def needs_light(self) -> bool:
-        return "light" in self.inputs
+        return "light" in self.inputs and "light" not in self.unsensed
 
     @property
     def n_inputs(self) -> int:
@@ -343,8 +356,15 @@ class PolicyReflex:
             "(trained_on) or given to ridax.run(..., policy_states=)"
         )
 
+    def _reading(self, senses, name):
+        if name not in self.unsensed:
+            return senses[name]
+        if self.unsensed_reads == "zeros" or name == "sonar_near":  # sonar_near's nothing-near is 0
+            return jnp.zeros(INPUT_SIZES[name], jnp.float32)
+        return jnp.tile(jnp.eye(N_LEVELS, dtype=jnp.float32)[N_LEVELS - 1], N_RING)  # every sensor far
+
     def propose(self, params, state, senses, below, u):
-        action = self.learner.act(state, jnp.concatenate([senses[name] for name in self.inputs]))
+        action = self.learner.act(state, jnp.concatenate([self._reading(senses, name) for name in self.inputs]))
         differs = action != below
         return Proposal(
             active=differs,
@@ -355,7 +375,14 @@ class PolicyReflex:
 
 
 def from_policy(
-    trained_on=(), learner=None, inputs=None, rank: int = 1, punishment: float = -1.0, name: str = "teacher"
+    trained_on=(),
+    learner=None,
+    inputs=None,
+    rank: int = 1,
+    punishment: float = -1.0,
+    name: str = "teacher",
+    unsensed=(),
+    unsensed_reads: str = "zeros",
 ) -> PolicyReflex:
     """A trained DA wrapped as an RI (7.7.2).
 
@@ -366,7 +393,9 @@ def from_policy(
     ``ridax.run(config, ..., policy_states={name: states})``. It acts greedily (no noise, no
     learning) on its own ``inputs``. When the apprentice's action differs it takes control and
     sends ``punishment`` and, through the engine's ``teacher`` signal, the action it took: the
-    supervised target of App. D's comparator.
+    supervised target of App. D's comparator. ``unsensed``: input groups it was trained on that
+    this vehicle has no sensor for (7.7.2: "Whiskers and sonar were the only sensors employed");
+    they read ``unsensed_reads`` (:data:`UNSENSED_READS`) instead.
     """
     trained_on = tuple(trained_on)
     if trained_on:
@@ -381,5 +410,12 @@ def from_policy(
             "you will pass to ridax.run(..., policy_states=)"
         )
     return PolicyReflex(
-        learner=learner, inputs=tuple(inputs), trained_on=trained_on, rank=rank, punishment=punishment, name=name
+        learner=learner,
+        inputs=tuple(inputs),
+        trained_on=trained_on,
+        rank=rank,
+        punishment=punishment,
+        name=name,
+        unsensed=tuple(unsensed),
+        unsensed_reads=unsensed_reads,
     )

@@ -24,8 +24,37 @@ def _stat(x) -> dict:
     return mean_summary(x, lower=0.0)
 
 
-def _fmt(stat: dict, digits: int = 1) -> str:
-    return format_ci(stat["mean"], stat["ci95"], digits, width=7, n=stat.get("n"))
+def _fmt(stat: dict, digits: int = 1, width: int = 7) -> str:
+    return format_ci(stat["mean"], stat["ci95"], digits, width=width, n=stat.get("n"))
+
+
+def trapped_summary(collisions, trapped: int = tasks.TASK4_TRAPPED, thesis: int = 1) -> dict:
+    """Task 4's performance phase over seeds: the mean [95 % CI], the median [quartiles], the share
+    of seeds trapped (at least ``trapped`` collisions) and the share at least as good as the
+    thesis's ``thesis`` collision(s), each share with its Wilson interval."""
+    c = np.asarray(collisions, np.float64)
+    q25, median, q75 = (float(v) for v in np.percentile(c, [25, 50, 75]))
+    return {
+        "mean": _stat(c),
+        "median": median,
+        "q25": q25,
+        "q75": q75,
+        "trapped": proportion_summary(c >= trapped),
+        "trapped_at": trapped,
+        "as_good_as_thesis": proportion_summary(c <= thesis),
+        "thesis": thesis,
+    }
+
+
+def format_trapped(summary: dict) -> str:
+    """One line of :func:`trapped_summary`."""
+    trapped, good = summary["trapped"], summary["as_good_as_thesis"]
+    return (
+        f"mean {_fmt(summary['mean'], width=0)}, median {summary['median']:.0f} [{summary['q25']:.0f}, "
+        f"{summary['q75']:.0f}], trapped (>= {summary['trapped_at']}) {trapped['share']:.0%} "
+        f"[{trapped['ci95'][0]:.0%}, {trapped['ci95'][1]:.0%}], at most the thesis's {summary['thesis']} "
+        f"{good['share']:.0%} [{good['ci95'][0]:.0%}, {good['ci95'][1]:.0%}]"
+    )
 
 
 def light_ri_legs(result) -> tuple[np.ndarray, np.ndarray]:
@@ -373,10 +402,12 @@ def task4_report(
     results, nonfinite, health = finite_seeds(raw)
     training = results["training"]
     caught = np.asarray(training.overrides_per_bin)[:, :, 2].sum(1)
+    performance = np.asarray(results["performance"].total_collisions)
     summary = {
         "instructor_failures_caught": _stat(caught),
         "training_collisions_per_10": np.asarray(training.collisions_per_bin).mean(0).round(3).tolist(),
-        "performance_collisions": _stat(results["performance"].total_collisions),
+        "performance_collisions": _stat(performance),
+        "performance": trapped_summary(performance, trapped=max(performance_steps // 2, 1)),
         "untaught_collisions": _stat(results["untaught"].total_collisions),
         "performance_collisions_per_10": np.asarray(results["performance"].collisions_per_bin)
         .mean(0)
@@ -393,6 +424,7 @@ def task4_report(
         + " ".join(f"{c:.2f}" for c in summary["training_collisions_per_10"]),
         f"performance ({performance_steps} steps, no RI): collisions {_fmt(summary['performance_collisions'])} "
         f"(thesis: 1); untaught perceptron {_fmt(summary['untaught_collisions'])}",
+        f"  taught: {format_trapped(summary['performance'])} (thesis: 1)",
         "  collisions per 10 steps (fig. 7-17): "
         + " ".join(f"{c:.2f}" for c in summary["performance_collisions_per_10"]),
     ]

@@ -5,9 +5,10 @@
     ridax.reproduce.write_report("report", seeds=64)   # what `ridax reproduce` writes
 
 The thesis ran one trial of each task. Here each of its numbers gets the distribution over seeds
-(median and quartiles; capped leg lengths as censored), the share of seeds whose single trial
-was at least as good as the thesis's, and each qualitative claim (an ordering, a falling curve)
-a significance test. :func:`objective` scores a set of readings against all of them at once
+(median and quartiles, and the mean where no value is capped; capped leg lengths as censored),
+the share of seeds whose single trial was at least as good as the thesis's, and each
+qualitative claim (an ordering, a falling curve, learning against a frozen DA) a significance
+test. :func:`objective` scores a set of readings against all of them at once
 (README, "Readings"), and :func:`sensitivity` measures every claim under each alternative reading.
 """
 
@@ -51,10 +52,22 @@ def vehicles(readings: Readings) -> dict:
     }
 
 
-#: Which vehicles each reading changes (a reading's sensitivity reruns only these).
+#: The tasks a task's vehicles are trained on first (task 3's DA pretrains on task 2, 7.6.2; task
+#: 4's instructor is trained on task 2, or task 1 under teacher=task1): their readings change it too.
+TRAINED_ON = {"task3": ("task2",), "task4": ("task1", "task2")}
+
+
+def tasks_of(key: str) -> tuple[str, ...]:
+    """The tasks whose readings a vehicle ``key`` of :func:`vehicles` depends on: its own and
+    those it is trained on (:data:`TRAINED_ON`)."""
+    task = key.split("-")[0]
+    return (task, *TRAINED_ON.get(task, ()))
+
+
 def affected(name: str) -> tuple[str, ...]:
-    wanted = READINGS[name].tasks
-    return tuple(key for key in vehicles(Readings()) if key.split("-")[0] in wanted)
+    """Which vehicles a reading changes (a reading's sensitivity reruns only these)."""
+    wanted = set(READINGS[name].tasks)
+    return tuple(key for key in vehicles(Readings()) if wanted & set(tasks_of(key)))
 
 
 def run_vehicles(seeds, readings: Readings, keys=None, progress=None) -> dict:
@@ -108,10 +121,16 @@ def _better(x: np.ndarray, y: np.ndarray) -> dict:
     }
 
 
+def _distance(value: float, thesis: float) -> float:
+    return abs(math.log((1.0 + value) / (1.0 + thesis)))
+
+
 def _number(name, values, thesis, lower_is_better=True, observed=None, cap=None) -> dict:
-    """A thesis number beside the seeds' distribution: median [quartiles], the share of seeds
-    whose single trial was at least as good (95 % CI), and the distance used by the objective."""
+    """A thesis number beside the seeds' distribution: median [quartiles], the mean [95 % CI]
+    (None for capped, censored values: never averaged), the share of seeds whose single trial
+    was at least as good (95 % CI), and the distances the objective uses."""
     values = np.asarray(values, float)
+    mean = None
     if observed is not None:
         summary = stats.censored_summary(values, observed, cap, thesis=thesis)
         median = summary["median"] if summary["median"] is not None else float(cap)
@@ -119,17 +138,21 @@ def _number(name, values, thesis, lower_is_better=True, observed=None, cap=None)
         text = stats.format_quantiles(summary)
     else:
         q25, median, q75 = (float(v) for v in np.percentile(values, [25, 50, 75]))
-        summary = {"n": int(values.size), "median": median, "q25": q25, "q75": q75}
+        mean = reports._stat(values)
+        summary = {"n": int(values.size), "median": median, "q25": q25, "q75": q75, "mean": mean}
         good = stats.proportion_summary(values <= thesis if lower_is_better else values >= thesis)
         text = f"{median:.1f} [{q25:.1f}, {q75:.1f}]"
     return {
         "name": name,
         "thesis": thesis,
         "median": float(median),
+        "mean": None if mean is None else mean["mean"],
         "text": text,
+        "mean_text": "-" if mean is None else reports._fmt(mean, width=0),
         "summary": summary,
         "as_good_as_thesis": good,
-        "distance": abs(math.log((1.0 + median) / (1.0 + thesis))),
+        "distance": _distance(median, thesis),
+        "mean_distance": None if mean is None else _distance(mean["mean"], thesis),
     }
 
 
@@ -217,15 +240,19 @@ def measures(results: dict, readings: Readings) -> dict:
     both = np.stack([pos3["task3"], pos3["task3-no-ri"]], 1)
     ratio = stats.bootstrap_ci(both, statistic=reports._ratio_of_means, reps=1000, seed=0)
     ratio = [float(v) for v in ratio]
+    ratio_distance = abs(math.log(max(ratio[0], 1e-3) / 2.0)) if math.isfinite(ratio[0]) else 10.0
     numbers.append(
         {
             "name": "task 3: RIDA / simple reinforcement, positive-reinforcement rate (7.6.3)",
             "thesis": 2.0,
             "median": ratio[0],
+            "mean": ratio[0],
             "text": stats.format_ci(ratio[0], ratio[1:], 2),
+            "mean_text": "(a ratio of means)",
             "summary": {"ratio_of_means": ratio},
             "as_good_as_thesis": None,
-            "distance": abs(math.log(max(ratio[0], 1e-3) / 2.0)) if math.isfinite(ratio[0]) else 10.0,
+            "distance": ratio_distance,
+            "mean_distance": ratio_distance,
         }
     )
     claims.append(
@@ -244,6 +271,7 @@ def measures(results: dict, readings: Readings) -> dict:
     performance = np.asarray(res["task4"].total_collisions).astype(float)
     untaught = np.asarray(res["task4-untaught"].total_collisions).astype(float)
     numbers.append(_number("task 4: performance-phase collisions, no RI (7.7.3, fig. 7-17)", performance, 1))
+    numbers[-1]["summary"]["performance"] = reports.trapped_summary(performance)
     taught = _better(performance, untaught)
     claims.append(
         _claim("task 4: the taught perceptron collides less than an untaught one", taught["p_value"] < ALPHA, taught)
@@ -260,6 +288,7 @@ def measures(results: dict, readings: Readings) -> dict:
         "numbers": numbers,
         "claims": claims,
         "objective": objective({"numbers": numbers, "claims": claims}),
+        "objective_terms": objective_terms({"numbers": numbers, "claims": claims}),
     }
 
 
@@ -340,13 +369,34 @@ def _take(result, keep):
     return jax.tree.map(lambda a: np.asarray(a)[keep], result)
 
 
+def objective_terms(measured: dict) -> dict:
+    """The objective's four terms (:func:`objective`), each a mean:
+
+    - ``median``: over the thesis's numbers, |log((1 + ridax median) / (1 + thesis))| (a
+      censored median counts as the cap; the task-3 ratio as |log(ratio / 2)|);
+    - ``mean``: the same of the mean, over the numbers that have one (not the capped legs, which
+      are never averaged; the task-3 ratio is a ratio of means): it sees what a median hides,
+      e.g. a share of trapped seeds far from the rest;
+    - ``implausible``: over the numbers with a share of seeds at least as good as the thesis's
+      one trial, 1 - that share (how unlikely the thesis's trial would be here);
+    - ``claims``: the share of qualitative claims that fail.
+    """
+    numbers = measured["numbers"]
+    means = [n["mean_distance"] for n in numbers if n.get("mean_distance") is not None]
+    shares = [n["as_good_as_thesis"]["share"] for n in numbers if n.get("as_good_as_thesis")]
+    return {
+        "median": float(np.mean([n["distance"] for n in numbers])),
+        "mean": float(np.mean(means)) if means else 0.0,
+        "implausible": float(np.mean([1.0 - s for s in shares])) if shares else 0.0,
+        "claims": float(np.mean([not c["holds"] for c in measured["claims"]])),
+    }
+
+
 def objective(measured: dict) -> float:
-    """How far a set of readings sits from the thesis, lower better: the mean over the thesis's
-    numbers of |log((1 + ridax median) / (1 + thesis))| (a censored median counts as the cap; the
-    task-3 ratio as |log(ratio / 2)|), plus the share of qualitative claims that fail."""
-    distances = [n["distance"] for n in measured["numbers"]]
-    failed = [not c["holds"] for c in measured["claims"]]
-    return float(np.mean(distances) + np.mean(failed))
+    """How far a set of readings sits from the thesis, lower better: the sum of
+    :func:`objective_terms` (the medians' and the means' log distances from the thesis's
+    numbers, how implausible its single trials are here, the share of claims failing)."""
+    return float(sum(objective_terms(measured).values()))
 
 
 def evaluate(seeds=64, readings: Readings | None = None, progress=None):
@@ -544,13 +594,30 @@ def _markdown(measured: dict, rows: list[dict], pictures: dict, seeds) -> str:
         "",
         "## The thesis's numbers",
         "",
-        "| measure | thesis | ridax median [quartiles] | seeds at least as good |",
-        "|---|---|---|---|",
+        "| measure | thesis | ridax median [quartiles] | mean [95 % CI] | seeds at least as good |",
+        "|---|---|---|---|---|",
     ]
     for num in measured["numbers"]:
         good = num["as_good_as_thesis"]
         share = "-" if good is None else f"{good['share']:.0%} [{good['ci95'][0]:.0%}, {good['ci95'][1]:.0%}]"
-        lines.append(f"| {num['name']} | {num['thesis']:g} | {num['text']} | {share} |")
+        lines.append(f"| {num['name']} | {num['thesis']:g} | {num['text']} | {num.get('mean_text', '-')} | {share} |")
+    lines += ["", "A capped leg is never averaged (mean `-`)."]
+    task4 = next((n["summary"]["performance"] for n in measured["numbers"] if "performance" in n["summary"]), None)
+    if task4 is not None:
+        lines += [
+            "",
+            "Task 4's performance phase (7.7.3: \"Only one collision occurred in this particular trial--when the "
+            f'vehicle was released"): {reports.format_trapped(task4)}; a seed is trapped at '
+            f">= {task4['trapped_at']} collisions in the {tasks.TASK4_PERFORMANCE_STEPS} steps.",
+        ]
+    terms = measured.get("objective_terms")
+    if terms:
+        lines += [
+            "",
+            "The objective's terms: "
+            + ", ".join(f"{k} {v:.3f}" for k, v in terms.items())
+            + " (medians' and means' log distances, 1 - the share as good as the thesis, claims failing).",
+        ]
     lines += ["", "## The thesis's claims", "", "| claim | holds here | test |", "|---|---|---|"]
     for claim in measured["claims"]:
         lines.append(f"| {claim['name']} | {'yes' if claim['holds'] else '**no**'} | {_test_text(claim['detail'])} |")

@@ -53,8 +53,9 @@ def _inputs(arena, readings, **flags) -> tuple[arena_lib.Arena, Readings]:
 
 
 def _blocked(readings: Readings, performance: bool = False) -> str:
-    turn = readings.blocked_da_move == "turn" or (performance and readings.blocked_da_move == "turn-in-performance")
-    return "turn" if turn else "stay"
+    """The engine's ``blocked_da_move`` under ``readings``; ``performance``: task 4's performance phase."""
+    choice, _, phase = readings.blocked_da_move.partition("-in-")
+    return choice if performance or not phase else "stay"
 
 
 def task0(
@@ -203,6 +204,17 @@ def task3(
 TASK4_TEACHER_STEPS = 500
 TASK4_TRAINING_STEPS = 200
 TASK4_PERFORMANCE_STEPS = 100
+#: A task-4 seed is trapped when its performance phase has at least this many collisions (half its steps).
+TASK4_TRAPPED = 50
+
+
+def task4_start(arena: arena_lib.Arena, readings: Readings | None = None):
+    """Task 4's start on ``arena`` under ``readings.task4_start``: task 1's (:func:`start_of`),
+    Table 7-1's first start (3, 2, 7), or None (a random free pose per seed)."""
+    readings = readings or Readings()
+    if readings.task4_start == "task1":
+        return start_of(arena, readings)
+    return readings.pose(TABLE_7_1_STARTS[0]) if readings.task4_start == "table-7-1" else None
 
 
 def task4_training(
@@ -220,7 +232,9 @@ def task4_training(
     collects its training set and learns from it after the phase (App. D); ``"online"`` learns
     as it goes (fig. 7-16). ``readings.teacher``: the instructor is trained on task 1 (sonar
     inputs) or on task 2 (sonar and light, 7.7.1: "the DA created in Test 2 Trial 1"), for
-    ``teacher_steps`` steps.
+    ``teacher_steps`` steps; a task-2 instructor's light inputs read what ``readings.teacher_light``
+    says (7.7.2: "Whiskers and sonar were the only sensors employed in the test"). The start is
+    ``readings.task4_start``'s (:func:`task4_start`).
     """
     arena, readings = _inputs(arena, readings, taught=taught)
     _validate.integer("teacher_steps", teacher_steps, lo=0)
@@ -233,17 +247,20 @@ def task4_training(
         inputs, lesson = ("sonar", "light"), task2(arena=arena, readings=readings)
     else:
         inputs, lesson = ("sonar",), task1(arena=arena, readings=readings)
+    blind = {}
+    if "light" in inputs and readings.teacher_light != "ring":  # 7.7.2: no light sensor in task 4
+        blind = {"unsensed": ("light",), "unsensed_reads": readings.teacher_light}
     if teacher_steps:
-        teacher = from_policy(((lesson, teacher_steps),), inputs=inputs, rank=1)
+        teacher = from_policy(((lesson, teacher_steps),), inputs=inputs, rank=1, **blind)
     else:
-        teacher = from_policy(learner=lesson.learner, inputs=inputs, rank=1)
+        teacher = from_policy(learner=lesson.learner, inputs=inputs, rank=1, **blind)
     return VehicleConfig(
         name="task4-training" if taught else "task4-untaught",
         arena=arena,
         learner=Perceptron(mode=mode),
         da_inputs=("sonar_near",),
         reflexes=(teacher, _collision(readings, rank=2)) if taught else (),
-        start=start_of(arena, readings),
+        start=task4_start(arena, readings),
         blocked_da_move=_blocked(readings),
     )
 
@@ -266,7 +283,7 @@ def task4(
         arena=training.arena,
         learner=training.learner,
         da_inputs=training.da_inputs,
-        start=start_of(training.arena, readings),
+        start=task4_start(training.arena, readings),
         pretrain=((training, training_steps),),
         blocked_da_move=_blocked(readings, performance=True),
     )
