@@ -76,29 +76,64 @@ def test_the_slight_collision_turn_turns_one_heading_unit():
 
 
 def test_a_blocked_da_move_turns_in_place_only_when_the_reading_says_so():
-    """The DA-only vehicle: a blocked move keeps the heading ('stay') or turns it ('turn')."""
-    for choice in ("stay", "turn"):
+    """The DA-only vehicle: a blocked move keeps the heading ('stay'), takes its own turn
+    ('turn'; a blocked F keeps it), or, 'deflect', takes its turn and a blocked F turns one
+    heading unit away from the touched whisker (head-on either way): no blocked move keeps the pose."""
+    forward = ACTIONS.index("F")
+    for choice in ("stay", "turn", "deflect"):
         config = tasks.task1(ri=False, readings=R.Readings(blocked_da_move=choice))
         assert config.blocked_da_move == choice
-        result = ridax.run(config, seeds=8, steps=100, record="telemetry")
-        poses, collided = np.asarray(result.poses), np.asarray(result.collisions)
-        action = np.asarray(result.telemetry.action)
+        result = ridax.run(config, seeds=16, steps=100, record="telemetry")
+        poses, collided = np.asarray(result.poses).astype(int), np.asarray(result.collisions)
+        action, whiskers = np.asarray(result.telemetry.action), np.asarray(result.telemetry.whiskers)
         s, t = np.nonzero(collided & (np.asarray(result.winner) == 0))
-        assert s.size
-        assert np.array_equal(poses[s, t + 1, :2], poses[s, t, :2])  # the cell is kept either way
-        turned = poses[s, t + 1, 2] != poses[s, t, 2]
-        turning = action[s, t] != ACTIONS.index("F")
+        assert s.size and (action[s, t] == forward).any() and (action[s, t] != forward).any()
+        assert np.array_equal(poses[s, t + 1, :2], poses[s, t, :2])  # the cell is kept every time
+        change = (poses[s, t + 1, 2] - poses[s, t, 2]) % 8
+        own_turn = np.asarray(arena_lib.TURNS)[action[s, t]] % 8
+        is_f = action[s, t] == forward
         if choice == "stay":
-            assert not turned.any()
+            assert not change.any()
         else:
-            assert np.array_equal(turned, turning)
+            assert np.array_equal(change[~is_f], own_turn[~is_f])  # a turning move takes its own turn
+        if choice == "deflect":
+            left, right = whiskers[s, t, 0][is_f], whiskers[s, t, 1][is_f]
+            assert set(change[is_f].tolist()) <= {1, 7} and (change != 0).all()
+            assert np.all(change[is_f][left & ~right] == 1) and np.all(change[is_f][right & ~left] == 7)
+        elif choice == "turn":
+            assert not change[is_f].any()  # a blocked F keeps its pose: the move that can freeze
 
 
-def test_turn_in_performance_changes_only_task_4s_performance_phase():
-    readings = R.Readings(blocked_da_move="turn-in-performance")
+@pytest.mark.parametrize("choice,engine", [("turn-in-performance", "turn"), ("deflect-in-performance", "deflect")])
+def test_in_performance_changes_only_task_4s_performance_phase(choice, engine):
+    readings = R.Readings(blocked_da_move=choice)
     performance = tasks.task4(readings=readings)
-    assert performance.blocked_da_move == "turn" and performance.pretrain[0][0].blocked_da_move == "stay"
+    assert performance.blocked_da_move == engine and performance.pretrain[0][0].blocked_da_move == "stay"
     assert tasks.task1(ri=False, readings=readings).blocked_da_move == "stay"
+    assert tasks.task4(readings=R.Readings(blocked_da_move=engine)).pretrain[0][0].blocked_da_move == engine
+
+
+def _released(blocked: str, seeds: int = 64):
+    """Task 4's performance phase under ``blocked_da_move``: (collisions [S], frozen [S]), a seed
+    frozen when some collision of the apprentice left its pose as it was (the instructor reads the
+    light ring, as before 7.7.2 was followed: its apprentices freeze most often under stay)."""
+    readings = R.Readings(blocked_da_move=blocked, teacher_light="ring")
+    result = ridax.run(tasks.task4(readings=readings), seeds=seeds, steps=tasks.TASK4_PERFORMANCE_STEPS)
+    poses, collided = np.asarray(result.poses), np.asarray(result.collisions)
+    kept = np.all(poses[:, 1:] == poses[:, :-1], axis=-1)
+    return np.asarray(result.total_collisions), (collided & kept).any(1)
+
+
+def test_the_deflecting_world_never_freezes_the_released_apprentice_and_the_others_do():
+    """7.7.3: the released perceptron, deterministic and no longer learning, "quickly discovered a
+    collision-free path". Under deflect no collision leaves its pose as it was; under stay and turn
+    some seeds freeze, colliding on every step left (the controls: the check can fail)."""
+    collisions, frozen = _released("deflect-in-performance")
+    assert not frozen.any()
+    for control in ("stay", "turn-in-performance"):
+        control_collisions, control_frozen = _released(control)
+        assert control_frozen.any() and control_collisions[control_frozen].min() >= tasks.TASK4_TRAPPED
+        assert (collisions >= tasks.TASK4_TRAPPED).sum() < (control_collisions >= tasks.TASK4_TRAPPED).sum()
 
 
 def test_the_instructor_is_trained_on_the_task_the_teacher_reading_names():
@@ -106,6 +141,37 @@ def test_the_instructor_is_trained_on_the_task_the_teacher_reading_names():
         training = tasks.task4_training(readings=R.Readings(teacher=teacher))
         (instructor,) = [r for r in training.reflexes if isinstance(r, PolicyReflex)]
         assert instructor.inputs == inputs and instructor.trained_on[0][0].name == lesson
+        assert instructor.trained_on[0][0].da_inputs == inputs  # task 2's DA learned on the light ring
+
+
+@pytest.mark.parametrize("choice", ["zeros", "dark", "ring"])
+def test_a_task2_instructor_reads_no_light_in_task_4_unless_the_reading_says_ring(choice):
+    """7.7.2: "Whiskers and sonar were the only sensors employed in the test": the task-2 DA's 15
+    light units get no signal (zeros) or read every sensor far (dark); ring reads the light."""
+    training = tasks.task4_training(readings=R.Readings(teacher_light=choice))
+    (instructor,) = [r for r in training.reflexes if isinstance(r, PolicyReflex)]
+    senses = {"sonar": np.arange(15, dtype=np.float32), "light": np.full(15, 7.0, np.float32)}
+    read = np.asarray(instructor._reading(senses, "light"))
+    want = {"zeros": np.zeros(15), "dark": np.tile([0.0, 0.0, 1.0], 5), "ring": senses["light"]}[choice]
+    assert np.array_equal(read, want) and np.array_equal(instructor._reading(senses, "sonar"), senses["sonar"])
+    assert instructor.needs_light == (choice == "ring")
+    assert not tasks.task4_training(readings=R.Readings(teacher="task1")).reflexes[0].unsensed
+
+
+def test_the_instructors_light_reading_changes_what_it_teaches():
+    runs = {
+        choice: ridax.run(tasks.task4_training(readings=R.Readings(teacher_light=choice)), seeds=8, steps=60)
+        for choice in ("zeros", "ring")
+    }
+    assert not np.array_equal(np.asarray(runs["zeros"].winner), np.asarray(runs["ring"].winner))
+
+
+def test_task_4_starts_where_the_reading_says_in_both_phases():
+    for choice, want in (("task1", (2, 2, 0)), ("table-7-1", (3, 2, 7)), ("random", None)):
+        readings = R.Readings(task4_start=choice)
+        want = readings.pose(want)
+        performance, untaught = tasks.task4(readings=readings), tasks.task4(taught=False, readings=readings)
+        assert performance.start == want == performance.pretrain[0][0].start == untaught.start
 
 
 def test_the_other_readings_change_their_fields():

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from ridax import reproduce
+from ridax import reports, reproduce
 from ridax.cli import main
 from ridax.readings import Readings
 
@@ -37,6 +37,8 @@ def test_the_report_lists_every_figure_and_table_it_promises(report):
             assert im.size[0] > 200 and len(im.convert("RGB").getcolors(1 << 20)) > 2  # not blank
     for section in ("## The thesis's numbers", "## The thesis's claims", "## Figures", "## Sensitivity"):
         assert section in markdown
+    assert "| mean [95 % CI] |" in markdown and "Task 4's performance phase" in markdown and "trapped" in markdown
+    assert "The objective's terms" in markdown
     for leg in range(1, 6):  # Table 7-1, both vehicles
         assert f"Table 7-1 leg {leg}" in markdown
     assert "goal_radius=1" in markdown and data["sensitivity"][0]["reading"] == "goal_radius"
@@ -62,16 +64,59 @@ def test_the_sensitivity_row_reruns_only_what_the_reading_changes(report):
     base, (row,) = data["measures"], data["sensitivity"]
     assert row["readings"]["goal_radius"] == "1"
     for mine, theirs in zip(base["numbers"], row["numbers"]):
-        if "Table 7-1" not in mine["name"]:
-            assert mine["median"] == theirs["median"], mine["name"]  # the other tasks are the base run's
+        if mine["name"].startswith(("task 0", "task 1")):
+            assert mine["median"] == theirs["median"], mine["name"]  # tasks 0 and 1 are the base run's
+    # a task-2 reading reruns the vehicles trained on task 2: task 3's DA and task 4's instructor
+    assert set(reproduce.affected("goal_radius")) == {
+        "task2",
+        "task2-no-ri",
+        "task2-frozen",
+        "task3",
+        "task3-no-ri",
+        "task4-training",
+        "task4",
+        "task4-untaught",
+    }
+    assert set(reproduce.affected("task4_start")) == {"task4-training", "task4", "task4-untaught"}
 
 
 def test_the_objective_is_the_documented_formula():
+    """Medians' and means' log distances, 1 - the share as good as the thesis, claims failing;
+    a censored number (no mean) and the task-3 ratio (no share) sit out the terms they lack."""
     measured = {
-        "numbers": [{"distance": abs(np.log(11 / 12))}, {"distance": 0.0}],
+        "numbers": [
+            {"distance": abs(np.log(11 / 12)), "mean_distance": 0.5, "as_good_as_thesis": {"share": 0.75}},
+            {"distance": 0.0, "mean_distance": None, "as_good_as_thesis": {"share": 0.25}},
+            {"distance": 0.2, "mean_distance": 0.2, "as_good_as_thesis": None},
+        ],
         "claims": [{"holds": True}, {"holds": False}, {"holds": True}, {"holds": True}],
     }
-    assert reproduce.objective(measured) == pytest.approx(np.mean([abs(np.log(11 / 12)), 0.0]) + 0.25)
+    terms = reproduce.objective_terms(measured)
+    assert terms == pytest.approx(
+        {"median": np.mean([abs(np.log(11 / 12)), 0.0, 0.2]), "mean": 0.35, "implausible": 0.5, "claims": 0.25}
+    )
+    assert reproduce.objective(measured) == pytest.approx(sum(terms.values()))
+
+
+def test_the_objective_sees_a_two_humped_count_that_the_median_hides():
+    """Task 4 under the readings that froze its apprentice: the same median, far apart in the mean
+    and in the share of seeds as good as the thesis's 1 collision."""
+    free = np.array([0] * 60 + [1] * 20 + [3] * 20, float)
+    humped = np.array([0] * 60 + [95] * 40, float)
+    a, b = (reproduce._number("task 4", x, 1) for x in (free, humped))
+    assert a["distance"] == b["distance"] and a["mean_distance"] < b["mean_distance"]
+    assert a["as_good_as_thesis"]["share"] > b["as_good_as_thesis"]["share"]
+    claims = [{"holds": True}]
+    assert reproduce.objective({"numbers": [a], "claims": claims}) < reproduce.objective(
+        {"numbers": [b], "claims": claims}
+    )
+
+
+def test_task_4s_trapped_share_and_the_thesiss_one_collision():
+    summary = reports.trapped_summary(np.array([0, 1, 1, 2, 60, 97, 0, 3], float))
+    assert summary["trapped"]["k"] == 2 and summary["as_good_as_thesis"]["k"] == 4 and summary["median"] == 1.5
+    line = reports.format_trapped(summary)
+    assert "trapped (>= 50) 25%" in line and "at most the thesis's 1 50%" in line
 
 
 def test_alternatives_cover_every_reading_but_only_heading_conventions_that_face_free_cells():
