@@ -661,3 +661,115 @@ def test_score_distribution_is_the_share_above_each_threshold_with_a_band(tmp_pa
         assert im.format == "PNG" and im.size[0] > 300
     with pytest.raises(ValueError, match="values"):
         plots.score_distribution([np.nan], taus)
+
+
+# --- the mutants that survived scripts/mutation.py on stats.py, each pinned by its exact behaviour ---
+
+
+def test_format_ci_writes_two_decimals_by_default_for_python_and_numpy_floats():
+    assert S.format_ci(1.23456, [1.0, 2.5]) == "1.23 [1.00, 2.50]"
+    assert S.format_ci(np.float32(0.5), (np.float64(0.25), 1)) == "0.50 [0.25, 1.00]"
+    assert S.format_ci(math.inf, [0.0, math.nan], digits=1) == "inf [0.0, nan]"
+
+
+def test_censored_summary_refuses_values_and_observed_of_different_shapes():
+    with pytest.raises(ValueError, match="same non-empty shape"):
+        S.censored_summary([1.0, 2.0, 3.0], [True, False], cap=400)
+    with pytest.raises(ValueError, match="same non-empty shape"):
+        S.censored_summary([], [], cap=400)
+
+
+def test_mean_ci_refuses_an_axis_one_past_the_last():
+    x = np.ones((4, 3))
+    with pytest.raises(ValueError, match="axis 2 is out of range"):
+        S.mean_ci(x, axis=2)
+    with pytest.raises(ValueError, match="axis -3 is out of range"):
+        S.mean_ci(x, axis=-3)
+    assert np.shape(S.mean_ci(x, axis=-2)[0]) == (3,)
+
+
+def test_the_bootstraps_default_to_2000_resamples_as_documented():
+    x = RNG.normal(size=30)
+    assert S.bootstrap_ci(x) == S.bootstrap_ci(x, reps=2000) != S.bootstrap_ci(x, reps=2001)
+    y = RNG.normal(size=20)
+    assert S.probability_of_improvement_ci(x, y) == S.probability_of_improvement_ci(x, y, reps=2000)
+    assert S.probability_of_improvement_ci(x, y) != S.probability_of_improvement_ci(x, y, reps=2001)
+
+
+def test_bca_resamples_a_two_point_sample():
+    """Two distinct values are enough spread to resample: the interval spans them."""
+    point, lo, hi = S.bootstrap_ci(np.array([1.0, 3.0]), method="BCa")
+    assert point == 2.0 and lo < point < hi
+
+
+def test_every_resample_can_draw_the_first_seed():
+    """A lone outlier at index 0 must reach the bootstrap draws of every resampling loop."""
+    x, y = np.array([100.0, 0, 0, 0, 0]), np.zeros(5)
+    out = S.compare(x, y, reps=500)
+    assert out["mean_difference"]["hi"] > 0  # resamples that hold x[0]
+    out = S.compare(y, x, reps=500)
+    assert out["mean_difference"]["lo"] < 0
+    # y[0] is the only y that a constant x of 5 beats lower: P(x better) = 4/5, and resamples vary
+    _, lo, hi = S.probability_of_improvement_ci(np.full(5, 5.0), np.array([0.0, 10, 10, 10, 10]), reps=500)
+    assert lo < 0.8 < hi or lo < hi
+
+
+def test_adjust_p_takes_the_bounds_zero_and_one():
+    np.testing.assert_allclose(S.adjust_p([0.0, 1.0, 0.5]), scipy.stats.false_discovery_control([0.0, 1.0, 0.5]))
+    with pytest.raises(ValueError, match=r"in \[0, 1\]"):
+        S.adjust_p([-1e-12, 0.5])
+
+
+def test_welch_t_with_one_constant_sample_is_scipys():
+    x, y = np.full(6, 2.0), np.array([1.0, 2.5, 3.0, 4.0, 2.0, 3.5])
+    want = scipy.stats.ttest_ind(x, y, equal_var=False)
+    got = S.welch_t(x, y)
+    assert got["t"] == pytest.approx(want.statistic) and got["p_value"] == pytest.approx(want.pvalue)
+    assert got["df"] == pytest.approx(y.size - 1)  # Welch-Satterthwaite: all the variance is y's
+
+
+@pytest.mark.parametrize("shift", [1.0, 0.5, -1.0])
+def test_welch_t_of_two_constant_samples_by_their_difference(shift):
+    x, y = np.full(4, 2.0 + shift), np.full(3, 2.0)
+    two = S.welch_t(x, y)
+    assert two == {
+        "t": math.copysign(math.inf, shift),
+        "df": 5.0,
+        "p_value": 0.0,
+        **{k: two[k] for k in two if k in ("cohen_d", "hedges_g")},
+    }
+    assert S.welch_t(x, y, alternative="greater")["p_value"] == (0.0 if shift > 0 else 1.0)
+    assert S.welch_t(x, y, alternative="less")["p_value"] == (0.0 if shift < 0 else 1.0)
+    same = S.welch_t(y, np.full(5, 2.0))
+    assert same["t"] == 0.0 and same["p_value"] == 1.0 and same["df"] == 6.0
+
+
+def test_seeds_for_power_is_unreachable_once_the_count_passes_2_to_the_62():
+    z = scipy.stats.norm.ppf(0.975) + scipy.stats.norm.ppf(0.8)
+    d = z / math.sqrt(2.0**62.5 / 2.0)  # the normal approximation gives 2**62.5 seeds
+    assert S.seeds_for_power(d) == S.SEEDS_UNREACHABLE
+    assert S.seeds_for_power(d * 2**6) < S.SEEDS_UNREACHABLE
+
+
+@pytest.mark.parametrize("d", [8.0, 10.0, 30.0])
+def test_seeds_for_power_never_goes_below_two(d):
+    assert S.seeds_for_power(d) == 2 and S.power_two_sample_t(2, d) >= 0.8
+
+
+def test_compare_reports_the_sample_std_and_seeds_each_bootstrap_apart():
+    x, y = RNG.normal(size=12), RNG.normal(1.0, size=9)
+    out = S.compare(x, y, reps=300, seed=7)
+    assert out["x"]["std"] == pytest.approx(np.std(x, ddof=1)) and out["y"]["std"] == pytest.approx(np.std(y, ddof=1))
+    s = S._child_seeds(7, 6)
+    assert out["x"]["mean_boot_ci"] == S.bootstrap_ci(x, np.mean, reps=300, seed=s[0])[1:]
+    assert (out["y"]["iqm"], *out["y"]["iqm_boot_ci"]) == S.bootstrap_ci(y, S.iqm, reps=300, seed=s[3])
+
+
+def test_the_bootstraps_chunking_changes_no_draw(monkeypatch):
+    """Equivalent mutants: the chunk size (``_CHUNK_ELEMENTS``) bounds memory only."""
+    x = RNG.normal(size=(40, 3))
+    want = S.bootstrap_ci(x, reps=500)
+    monkeypatch.setattr(S, "_CHUNK_ELEMENTS", 7)
+    assert S.bootstrap_ci(x, reps=500) == want
+    monkeypatch.setattr(S, "_CHUNK_ELEMENTS", 2 << 22)
+    assert S.bootstrap_ci(x, reps=500) == want
