@@ -711,7 +711,7 @@ def test_every_resample_can_draw_the_first_seed():
     assert out["mean_difference"]["lo"] < 0
     # y[0] is the only y that a constant x of 5 beats lower: P(x better) = 4/5, and resamples vary
     _, lo, hi = S.probability_of_improvement_ci(np.full(5, 5.0), np.array([0.0, 10, 10, 10, 10]), reps=500)
-    assert lo < 0.8 < hi or lo < hi
+    assert lo <= 0.6 and hi == 1.0  # excluding y[0], every resample would give 1
 
 
 def test_adjust_p_takes_the_bounds_zero_and_one():
