@@ -15,6 +15,11 @@ import json
 import re
 import sys
 
+#: The choices of --driver-during-override and --erratic (ridax.worlds.walker.drivers' own,
+#: repeated so that ``ridax --help`` does not import jax; a test keeps them equal).
+DURING_OVERRIDE = ("steer", "hold", "release")
+ERRATIC = ("driver", "vehicle")
+
 
 def add_parser(sub) -> None:
     walker = sub.add_parser(
@@ -42,9 +47,70 @@ def add_parser(sub) -> None:
     trial.add_argument("--seeds", default="4", help="trials per driver and strategy (default 4)")
     trial.add_argument("--first-seed", default="0", help="the first seed (default 0)")
     trial.add_argument("--max-time", default="90", help="seconds a trial may last (default 90)")
-    trial.add_argument("--short-sustain", default="0.5", help='seconds of strategies 2 and 4 ("< 1 s"; default 0.5)')
-    trial.add_argument("--long-sustain", default="1.5", help='seconds of strategies 3 and 5 ("about 1.5"; default 1.5)')
+    trial.add_argument(
+        "--short-sustain",
+        default="0.5",
+        help='seconds strategies 2 and 4 hold after the last touch (default 0.5). The RI should "break contact '
+        "... and veer the vehicle to one side\" for \"a brief 'sustain' period governed by the RC constant of the "
+        'circuit (< 1 sec)" (5.3.4); "A short sustain period tends to be quite helpful" (5.3.6). The walker '
+        "turns at about 2.7 rad/s (the other train forward at full; half that when it stands), so 0.5 s veers it "
+        "some 40-80 degrees, 0.15 s some 12-23 degrees",
+    )
+    trial.add_argument(
+        "--long-sustain",
+        default="1.5",
+        help='seconds strategies 3 and 5 hold (default 1.5): "the sustain time was increased to about 1.5 '
+        'seconds" (5.3.4); some 115-230 degrees of turn at 2.7 rad/s',
+    )
     trial.add_argument("--backup", default="1", help="the cross-connection's reverse speed, 0-1 (default 1: full)")
+    trial.add_argument(
+        "--whisker-reach",
+        default=None,
+        metavar="M",
+        help="metres the whisker tips stand beyond the body's sides, each moved along its own line (default: the "
+        'body\'s MJCF as it is, 3 mm for the packaged body). The vehicle is "16 cm wide (whisker to whisker)" '
+        '(5.3.5); its RI keeps "the body of the vehicle from touching any vertical surfaces which would be '
+        'detected by whisker sensors" (5.3.1)',
+    )
+    trial.add_argument(
+        "--feet-collide",
+        action="store_true",
+        help="the feet collide with pylons and the wall and count as collisions (default: they pass through, "
+        "though they reach 9.4 cm out, wider than the whiskers' 8.3 cm; the legs' reach, 8 cm out, collides). A "
+        'collision is "any non-sensor contact with a vertical surface" (5.3.5)',
+    )
+    trial.add_argument(
+        "--driver-during-override",
+        choices=DURING_OVERRIDE,
+        default="steer",
+        help="what a simulated driver does while an RI holds control: steer (default: keeps steering, and a "
+        "shunted RI reverses it: \"the control signals they were supplying were being reversed by the vehicle's "
+        'RI circuit", 5.3.5.2), hold (holds its last command) or release (lets go: 0, 0; "Most drivers '
+        'learned quickly that they could stop the vehicle by releasing the controls", 5.3.5.3)',
+    )
+    trial.add_argument(
+        "--erratic",
+        choices=ERRATIC,
+        default="driver",
+        help="where the erratic turns (a driver profile's lapses) act: driver (default: in its steering) or "
+        'vehicle (added to the executed command, after the RIs, so also during an override). "Most collisions '
+        "were caused by 'unexpected' turns of the vehicle as it walked erratically\" (5.3.5.1)",
+    )
+    trial.add_argument(
+        "--start-back",
+        default="0",
+        metavar="M",
+        help="metres the start stands back along lane 1 from the first pair of pylons (default 0: level with "
+        "them, the 16 cm body 2 cm clear of each side of the 23 cm lane; from 0.16 all of it starts behind "
+        'them). The thesis gives the lane ("a minimum width of 23 cm", 5.3.5) but not the start',
+    )
+    trial.add_argument(
+        "--start-noise",
+        default="0.02",
+        metavar="M",
+        help="the start's uniform +- jitter per seed, metres in x and y and radians in yaw (default 0.02: +-2 cm, "
+        "the start's clearance at --start-back 0)",
+    )
     trial.add_argument("--mjcf", default=None, help="the walker body's MJCF (default: the packaged SOLENODON IV)")
     trial.add_argument("--devices", default=None, help="shard over the first N local devices (default: all)")
     trial.add_argument("--out", default=None, help="directory for walker_trials.json and course.png")
@@ -93,6 +159,16 @@ def _float(name: str, text) -> float:
         raise ValueError(f"{name}: {text!r}; expected a number") from None
 
 
+def _flagged(error: ValueError, flags: dict) -> str:
+    """The error's message with the field it names at its start (or after "reflex ...: ") as
+    its command-line flag."""
+    text = str(error)
+    for field, flag in flags.items():
+        if text.startswith(field):
+            return flag + text[len(field) :]
+    return text
+
+
 def run(args) -> int:
     import math
     from pathlib import Path
@@ -120,6 +196,9 @@ def run(args) -> int:
         long=_float("--long-sustain", args.long_sustain),
         backup=_float("--backup", args.backup),
     )
+    whisker_reach = None if args.whisker_reach is None else _float("--whisker-reach", args.whisker_reach)
+    start_back = _float("--start-back", args.start_back)
+    start_noise = _float("--start-noise", args.start_noise)
     out = Path(args.out) if args.out is not None else None
     from ridax import _io
 
@@ -132,15 +211,40 @@ def run(args) -> int:
     from ridax.worlds.walker.trial import TrialSpec, n_steps
 
     experiment.check_counts(n_drivers, n_seeds)
+    from ridax.worlds.walker.course import Course
+
+    flags = {
+        "max_time:": "--max-time:",
+        "driver_during_override:": "--driver-during-override:",
+        "erratic:": "--erratic:",
+        "Course.start_back:": "--start-back:",
+        "start_noise:": "--start-noise:",
+        "whisker_reach:": "--whisker-reach:",
+    }
     try:
-        spec = TrialSpec(max_time=max_time, driver=args.driver)
+        spec = TrialSpec(
+            max_time=max_time,
+            driver=args.driver,
+            driver_during_override=args.driver_during_override,
+            erratic=args.erratic,
+        )
+        course = Course(start_back=start_back)
     except ValueError as error:
-        raise ValueError(str(error).replace("max_time:", "--max-time:", 1)) from None
+        raise ValueError(_flagged(error, flags)) from None
     if devices is not None:
         from ridax import devices as devices_lib
 
         devices_lib.resolve(devices)
-    env = WalkerEnv(body=args.mjcf)
+    try:
+        env = WalkerEnv(
+            course=course,
+            body=args.mjcf,
+            start_noise=start_noise,
+            whisker_reach=whisker_reach,
+            feet_collide=args.feet_collide,
+        )
+    except ValueError as error:
+        raise ValueError(_flagged(error, flags)) from None
     try:
         n_steps(env, spec)
     except ValueError as error:
@@ -171,7 +275,17 @@ def run(args) -> int:
             "seeds": results["seeds"].tolist(),
             "max_time_s": max_time,
             "control_dt_s": float(results["dt"]),
-            "readings": {"short_sustain_s": readings.short, "long_sustain_s": readings.long, "backup": readings.backup},
+            "readings": {
+                "short_sustain_s": readings.short,
+                "long_sustain_s": readings.long,
+                "backup": readings.backup,
+                "whisker_reach_m": env.scene.whisker_reach,  # measured on the body as loaded
+                "feet_collide": env.scene.feet_collide,
+                "driver_during_override": spec.driver_during_override,
+                "erratic": spec.erratic,
+                "start_back_m": env.course.start_back,
+                "start_noise": env.start_noise,
+            },
             "versions": versions(),
         }
         # the picture: strategy 4 where run (the thesis's best), else the first; driver 1, first seed

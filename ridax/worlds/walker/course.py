@@ -22,6 +22,10 @@ import jax.numpy as jnp
 import numpy as np
 
 
+#: The farthest back a start may stand from the first pylons (m).
+MAX_START_BACK = 2.0
+
+
 @dataclasses.dataclass(frozen=True)
 class Course:
     """The course's geometry (static). The defaults give the thesis's course: 920 cm long,
@@ -36,6 +40,15 @@ class Course:
     pylon_height: float = 0.10
     wall_clearance: float = 0.05
     pylons: tuple | None = None  # ((x, y), ...) to place them yourself; None: lined evenly
+    #: Metres the start stands back along lane 1 (its centre line, facing along it) from the
+    #: first pair of pylons. 0 (the default): level with them, the 16 cm body in the 23 cm lane
+    #: 2 cm clear of each pylon's surface (the start's jitter, ``WalkerEnv(start_noise)``, is
+    #: +-2 cm too); from 0.14 (0.16 with that jitter) the whole body, whiskers included, starts
+    #: behind the pylons.
+    #: The thesis gives the course ("920 cm long ... lined with 47 pylons", "a minimum width of
+    #: 23 cm", 5.3.5) but not where the vehicle started. The course's length and end stay: a
+    #: start farther back walks that much farther.
+    start_back: float = 0.0
 
     def __post_init__(self):
         for name in ("length", "turn_radius", "lane_width", "curve_width", "pylon_radius", "pylon_height"):
@@ -53,6 +66,12 @@ class Course:
         if self.pylons is None and self.n_pylons < 2:
             raise ValueError(f"Course.n_pylons: {self.n_pylons}; at least 2 line the lanes")
         check_pylons(self.pylon_xy(), self.pylon_radius)
+        if isinstance(self.start_back, bool) or not isinstance(self.start_back, (int, float)):
+            raise ValueError(f"Course.start_back: {self.start_back!r}; expected a number of metres")
+        if not (math.isfinite(self.start_back) and 0 <= self.start_back <= MAX_START_BACK):
+            raise ValueError(
+                f"Course.start_back: {self.start_back!r}; expected 0 to {MAX_START_BACK:g} m back from the first pylons"
+            )
 
     @property
     def lane_length(self) -> float:
@@ -66,8 +85,9 @@ class Course:
 
     @property
     def start(self) -> tuple[float, float, float]:
-        """The walker's start: (x, y, yaw), at the start of lane 1 facing along it."""
-        return (0.0, 0.0, 0.0)
+        """The walker's start: (x, y, yaw), on lane 1's centre line ``start_back`` metres before
+        its first pylons, facing along it."""
+        return (0.0 - self.start_back, 0.0, 0.0)
 
     def pylon_xy(self) -> np.ndarray:
         """float64 [n_pylons, 2]: the pylons' positions."""

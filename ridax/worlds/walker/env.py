@@ -56,7 +56,7 @@ from flax import struct
 from ridax.worlds.spaces import Box
 from ridax.worlds.walker import gait
 from ridax.worlds.walker.course import Course, half_width, locate
-from ridax.worlds.walker.scene import PYLONS, Scene, load
+from ridax.worlds.walker.scene import Scene, check_options, load
 
 RANGE_ANGLES = (math.radians(30.0), 0.0, math.radians(-30.0))
 N_OBS = 9
@@ -114,7 +114,9 @@ class WalkerEnv(PipelineEnv):
       body: path of the body's MJCF (default: the packaged SOLENODON IV).
       n_frames: physics steps (0.01 s each) per control step.
       max_range: rangefinder reach (m).
-      start_noise: uniform +- jitter of the start (m, and rad for the yaw) drawn in ``reset``.
+      start_noise: uniform +- jitter of the start drawn in ``reset``, per seed: metres in x and
+        y, radians in yaw (default 0.02: +-2 cm, about the start's clearance, see
+        :attr:`Course.start_back`).
       gait_params: :class:`gait.GaitParams` (default :func:`gait.default_params`).
       pylons: "free" (each on two damped slide joints, so a push displaces it) or "static"
         (fixed: 94 fewer DOFs; the body still collides with them and the collisions count,
@@ -122,6 +124,12 @@ class WalkerEnv(PipelineEnv):
       solver_iterations: the constraint solver's iterations (None: the MJCF's, 4). 1 runs the
         solver's one iteration without a ``while_loop``, so ``step`` can be differentiated in
         reverse mode, as brax's APG (``brax.training.agents.apg``) needs.
+      whisker_reach: metres the whisker tips stand beyond the body's sides (None: the body's
+        MJCF as it is, 3 mm for the packaged body; see :mod:`.scene`). The thesis's vehicle is
+        "16 cm wide (whisker to whisker)" (5.3.5).
+      feet_collide: the feet collide with pylons and the wall, and count as collisions (default
+        False: they pass through; see :mod:`.scene`). A collision is "any non-sensor contact
+        with a vertical surface" (5.3.5).
     """
 
     def __init__(
@@ -134,6 +142,8 @@ class WalkerEnv(PipelineEnv):
         gait_params: gait.GaitParams | None = None,
         pylons: str = "free",
         solver_iterations: int | None = None,
+        whisker_reach: float | None = None,
+        feet_collide: bool = False,
     ):
         if isinstance(n_frames, bool) or not isinstance(n_frames, int) or n_frames < 1:
             raise ValueError(f"n_frames: {n_frames!r}; expected a positive int")
@@ -141,14 +151,13 @@ class WalkerEnv(PipelineEnv):
             raise ValueError(f"max_range: {max_range!r}; expected a positive number of metres")
         if not (start_noise >= 0 and math.isfinite(start_noise)):
             raise ValueError(f"start_noise: {start_noise!r}; expected a non-negative number")
-        if pylons not in PYLONS:
-            raise ValueError(f"pylons: {pylons!r}; expected one of {', '.join(PYLONS)}")
+        check_options(pylons, whisker_reach, feet_collide)
         if solver_iterations is not None and (
             isinstance(solver_iterations, bool) or not isinstance(solver_iterations, int) or solver_iterations < 1
         ):
             raise ValueError(f"solver_iterations: {solver_iterations!r}; expected a positive int or None")
         self.course = course or Course()
-        self.scene: Scene = load(self.course, body, pylons)
+        self.scene: Scene = load(self.course, body, pylons, whisker_reach, feet_collide)
         if solver_iterations is not None:
             self.scene.model.opt.iterations = solver_iterations
         with warnings.catch_warnings():  # brax's note that its own pipelines are unmaintained; we use MJX's

@@ -49,11 +49,28 @@ STRATEGIES = {
 }
 
 
+#: The walker's turn in place (one train full forward, the other full reverse), rad/s,
+#: measured on the packaged body (2.72-2.75 over three seeds); one train full reverse and
+#: the other stopped turns it half as fast (1.33-1.35).
+TURN_RATE = 2.7
+
+
 @dataclasses.dataclass(frozen=True)
 class Readings:
     """The open readings of the five strategies (named options, measured in
     ``scripts/walker_readings.py``): the short and long sustain (s) and the cross-connection's
-    reverse speed (1: full power, the text's "force the other side's legs to back-up")."""
+    reverse speed (1: full power, the text's "force the other side's legs to back-up").
+
+    The sustain sets the turn each activation makes. The strategies were designed to "break
+    contact with the surface the sensors contacted" and "veer the vehicle to one side" (5.3.4);
+    the RI holds while the whisker touches and for the sustain after ("a brief "sustain" period
+    governed by the RC constant of the circuit (< 1 sec)", 5.3.4; strategy 3's "about 1.5
+    seconds"), reversing one train. The walker turns in place at about :data:`TURN_RATE` (2.7
+    rad/s) when the other train walks forward at full, half that when it stands, so a 0.5 s
+    sustain (``short``, the default) veers it some 40-80 degrees past the touch, 0.15 s some
+    12-23 degrees, and 1.5 s (``long``) 115-230 degrees. The thesis's conclusion: "A short
+    sustain period tends to be quite helpful" (5.3.6); 0.5 s is our reading of "< 1 sec".
+    """
 
     short: float = STRATEGIES[2][1]
     long: float = STRATEGIES[3][1]

@@ -120,13 +120,29 @@ MAX_TIME = 1e5
 
 @dataclasses.dataclass(frozen=True)
 class TrialSpec:
-    """Static shape of a trial: its length and how often the path is recorded."""
+    """Static shape of a trial: its length, how often the path is recorded, the driver, and two
+    readings of the simulated driver the thesis leaves open (see :mod:`.drivers`):
+
+    - ``driver_during_override``: what a profile driver does while an RI holds control (any RI
+      winning the core's precedence masking): ``"steer"`` (the default) keeps steering,
+      ``"hold"`` holds the command it gave the step before the override, ``"release"`` lets go
+      (0, 0): "Most drivers learned quickly that they could stop the vehicle by releasing the
+      controls" (5.3.5.3).
+    - ``erratic``: where the lapses (the erratic turns) act: ``"driver"`` (the default) in the
+      driver's steering, ``"vehicle"`` added to the executed command after the RIs, so they act
+      during an override too: "Most collisions were caused by "unexpected" turns of the vehicle
+      as it walked erratically" (5.3.5.1).
+
+    Both apply to the profile drivers (``driver="profile"``); the RIDA driver takes the defaults
+    only (its DA has no lapses, and the core already masks its proposals)."""
 
     max_time: float = 90.0
     record_every: int = 5
     separation: float = 0.25
     driver: str = "profile"  # "profile": a simulated person (drivers.py); "rida": an RRNN DA under the RIs
     learner: RRNN = RRNN()
+    driver_during_override: str = "steer"  # one of drivers.DURING_OVERRIDE
+    erratic: str = "driver"  # one of drivers.ERRATIC
 
     def __post_init__(self):
         if isinstance(self.max_time, bool) or not isinstance(self.max_time, (int, float)):
@@ -139,6 +155,23 @@ class TrialSpec:
             raise ValueError(f"separation: {self.separation!r}; expected a non-negative number of seconds")
         if self.driver not in DRIVERS:
             raise ValueError(f"driver: {self.driver!r}; expected one of {', '.join(DRIVERS)}")
+        if self.driver_during_override not in drivers.DURING_OVERRIDE:
+            raise ValueError(
+                f"driver_during_override: {self.driver_during_override!r}; expected one of "
+                f"{', '.join(drivers.DURING_OVERRIDE)}"
+            )
+        if self.erratic not in drivers.ERRATIC:
+            raise ValueError(f"erratic: {self.erratic!r}; expected one of {', '.join(drivers.ERRATIC)}")
+        if self.driver == "rida" and self.driver_during_override != "steer":
+            raise ValueError(
+                f"driver_during_override: {self.driver_during_override!r} is a profile driver's; the RIDA "
+                "driver's proposals are masked by the core (use 'steer')"
+            )
+        if self.driver == "rida" and self.erratic != "driver":
+            raise ValueError(
+                f"erratic: {self.erratic!r}; the lapses are a profile driver's, and the RIDA driver has none "
+                "(use 'driver')"
+            )
 
 
 def reflexes(env: WalkerEnv) -> tuple:
@@ -216,6 +249,8 @@ def make_trial(env: WalkerEnv, spec: TrialSpec = TrialSpec()):
             yaw=state.info["walker"].yaw,
             progress=state.info["walker"].s,
         )
+        if spec.driver_during_override == "hold":
+            carry["sent"] = jnp.zeros(2, jnp.float32)
 
         def step(carry, t):
             senses = env.senses(carry["env"])
@@ -229,10 +264,23 @@ def make_trial(env: WalkerEnv, spec: TrialSpec = TrialSpec()):
                 driver = carry["driver"]
             else:
                 u = rng.uniform("hash", seed, t, STREAM_DRIVER, (drivers.N_NOISE,))
-                command, driver = drivers.drive(params.driver, carry["driver"], senses, u, dt)
+                command, driver = drivers.drive(params.driver, carry["driver"], senses, u, dt, spec.erratic)
                 decision, ri_states = core.decide(ris, ri_params, carry["agent"].reflexes, senses, command, no_noise)
+                if spec.driver_during_override != "steer":
+                    # Whether an RI holds control does not depend on the command below it (the
+                    # whiskers' touch and hold, the light's threshold): decide again on what the
+                    # driver gives instead.
+                    overriding = decision.winner > 0
+                    held = carry.get("sent", command)
+                    command = drivers.during_override(spec.driver_during_override, command, held, overriding)
+                    decision, ri_states = core.decide(
+                        ris, ri_params, carry["agent"].reflexes, senses, command, no_noise
+                    )
                 agent = carry["agent"].replace(reflexes=ri_states)
-            state = env.step(carry["env"], decision.action)
+            action = decision.action
+            if spec.erratic == "vehicle":  # the lapses act on the vehicle, after the RIs
+                action = drivers.disturb(action, drivers.lapse(params.driver, driver))
+            state = env.step(carry["env"], action)
             if spec.driver == "rida":  # the world's reward for the DA's own move: progress along the course
                 speed = jnp.clip(state.reward / (0.3 * dt), -1.0, 1.0)
                 agent = core.reinforce(agent, decision, params.progress_reward * speed)
@@ -263,6 +311,8 @@ def make_trial(env: WalkerEnv, spec: TrialSpec = TrialSpec()):
                 yaw=jnp.where(live, walker.yaw, carry["yaw"]),
                 progress=jnp.where(live, walker.s, carry["progress"]),
             )
+            if spec.driver_during_override == "hold":
+                carry["sent"] = command  # the command the driver gave, held through an override
             record = (t + 1) % spec.record_every == 0
             out = (carry["xy"], carry["yaw"], events, _nearest_light(params.lights, walker.xy))
             carry["events"] = jnp.where(record, 0, events)
