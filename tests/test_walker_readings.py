@@ -396,3 +396,34 @@ def test_the_trial_json_records_its_readings(tmp_path, monkeypatch, capsys):
     assert env.course.start == (-0.25, 0.0, 0.0) and env.start_noise == 0.01
     assert env.scene.feet_collide and env.scene.whisker_reach == pytest.approx(0.02)
     capsys.readouterr()
+
+
+# -- the walker objective (scripts/choose_walker_readings.py) -----------------------------------
+def _results_at_thesis(override: dict) -> dict:
+    """Results of 5 strategies x 4 drivers x 2 seeds at the thesis's own per-driver values (so
+    every mean is the thesis's), strategy 1's whisker contacts 100 (the thesis gives none), with
+    ``override`` {(strategy, metric): per-driver values}."""
+    out = {"strategies": np.arange(1, 6)}
+    for m in experiment.METRICS:
+        values = [experiment.THESIS[s][m] or (100,) * 4 for s in range(1, 6)]
+        values = [override.get((s, m), v) for s, v in zip(range(1, 6), values)]
+        out[m] = np.repeat(np.asarray(values, float)[:, :, None], 2, axis=2)
+    return out
+
+
+def test_the_walker_objective_is_the_documented_formula():
+    """At the thesis's means every distance is 0 and every ordering claim holds; strategy 4's
+    collisions at 20 (thesis 2.25) add one |log(21 / 3.25)| of the 14 distances (strategy 1's
+    whisker contacts sit out) and fail the 6 of the 16 claims that say it collides least."""
+    at_thesis = _results_at_thesis({})
+    assert experiment.objective_terms(at_thesis) == {"distance": 0.0, "claims": 0.0}
+    worse = _results_at_thesis({(4, "collisions"): (19, 20, 21, 20)})
+    claims = experiment.ordering(worse)
+    assert len(claims) == 16 and sum(not c["holds"] for c in claims) == 6
+    terms = experiment.objective_terms(worse)
+    assert terms == pytest.approx({"distance": abs(math.log(21 / 3.25)) / 14, "claims": 6 / 16})
+    assert experiment.objective(worse) == pytest.approx(sum(terms.values()))
+    assert experiment.objective(worse, claims=claims[:2]) == pytest.approx(terms["distance"] + 0.5)
+    # strategies 1 and 4 alone: their 5 distances, and the 3 claims they can test (2 fail)
+    two = {k: (v[[0, 3]] if k != "strategies" else np.asarray([1, 4])) for k, v in worse.items()}
+    assert experiment.objective_terms(two) == pytest.approx({"distance": abs(math.log(21 / 3.25)) / 5, "claims": 2 / 3})

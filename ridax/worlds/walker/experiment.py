@@ -196,6 +196,35 @@ def ordering(results: dict) -> list[dict]:
     return [c for c in claims if c is not None]
 
 
+def objective_terms(results: dict, claims: Sequence[dict] | None = None) -> dict:
+    """The walker objective's two terms (:func:`objective`), each a mean:
+
+    - ``distance``: over the strategies run and :data:`METRICS`, |log((1 + ridax's mean) / (1 +
+      the thesis's mean over its 4 drivers))|, skipping a metric the thesis gives none of
+      (strategy 1's whisker contacts);
+    - ``claims``: the share of the thesis's ordering claims (:func:`ordering`, or ``claims``
+      when given) that fail on the means (0 when none can be tested).
+    """
+    distances = []
+    for i, s in enumerate(results["strategies"].tolist()):
+        for m in METRICS:
+            if THESIS[s][m] is not None:
+                ours = float(np.mean(results[m][i], dtype=np.float64))
+                distances.append(abs(math.log((1.0 + ours) / (1.0 + float(np.mean(THESIS[s][m]))))))
+    claims = ordering(results) if claims is None else claims
+    return {
+        "distance": float(np.mean(distances)) if distances else 0.0,
+        "claims": float(np.mean([not c["holds"] for c in claims])) if claims else 0.0,
+    }
+
+
+def objective(results: dict, claims: Sequence[dict] | None = None) -> float:
+    """How far the walker's trials sit from Tables 5-1 to 5-5, lower better: the sum of
+    :func:`objective_terms` (the means' log distances from the thesis's means, and the share of
+    its ordering claims failing). ``scripts/choose_walker_readings.py`` minimises it."""
+    return float(sum(objective_terms(results, claims).values()))
+
+
 def format_table(rows: dict, claims: Sequence[dict] = ()) -> str:
     lines = [
         f"{'strategy':<28}{'sensor contacts':>34}{'collisions':>34}{'time (s)':>34}{'finished':>10}",
