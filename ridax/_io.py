@@ -84,6 +84,7 @@ def check_output_dir(path: str | os.PathLike, flag: str = "--out") -> None:
     """ValueError, naming ``flag``, unless ``path`` is a directory or can be made as one. Tried,
     not inferred (as root, file modes say nothing): a probe folder and file are made and removed
     in ``path``, or in its nearest existing ancestor when ``path`` does not exist yet."""
+    _check_path_type(path, flag)
     path = Path(path)
     if os.path.lexists(path) and not os.path.exists(path):
         raise ValueError(f"{flag}: {path} is a symbolic link that leads nowhere (a loop or a missing target)")
@@ -101,10 +102,18 @@ def check_output_dir(path: str | os.PathLike, flag: str = "--out") -> None:
     _probe(ancestor, flag, path)
 
 
+def _check_path_type(path, flag: str) -> None:
+    """ValueError, naming ``flag``, unless ``path`` is a non-empty str or os.PathLike (an empty
+    path would be the current folder)."""
+    if not isinstance(path, (str, os.PathLike)) or os.fspath(path) in ("", b""):
+        raise ValueError(f"{flag}: expected a file path, got {path!r}")
+
+
 def check_output_file(path: str | os.PathLike, flag: str) -> None:
     """ValueError, naming ``flag``, unless a file can be written at ``path`` (its folder made
     where missing): ``path`` is not a folder, and a probe in its folder (or the nearest existing
     ancestor) is made and removed."""
+    _check_path_type(path, flag)
     path = Path(path)
     if path.is_dir():
         raise ValueError(f"{flag}: {path} is a directory; give a file name")

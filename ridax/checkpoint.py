@@ -122,6 +122,8 @@ def load(path: str | os.PathLike, like: Any, expect: dict | None = None) -> tupl
     ``(tree, metadata)`` with jnp-array leaves (placed on a template leaf's sharding when
     it has one). Raises :class:`CheckpointError` naming the problem otherwise.
     """
+    if not isinstance(path, (str, os.PathLike)) or os.fspath(path) in ("", b""):
+        raise CheckpointError(f"path: expected a checkpoint file path, got {path!r}")
     path = Path(path)
     with NpzReader(path, CheckpointError, FORMAT, (VERSION,)) as r:
         meta = r.header.get("metadata")

@@ -365,10 +365,13 @@ def _summary(result, steps: int) -> dict:
     def stat(x):
         return mean_summary(x, lower=0.0)
 
-    finite = np.asarray(result.finite)
+    finite = np.asarray(result.healthy)  # a DA that went non-finite, or an action out of range, stops a vehicle
+    invalid = int((~np.asarray(result.valid_actions)).sum())
     if finite.sum() < 2:
         raise UsageError(
-            f"{int((~finite).sum())} of {finite.size} seeds' DAs went non-finite (NaN or inf); nothing to report"
+            f"{int((~finite).sum())} of {finite.size} seeds' DAs went non-finite (NaN or inf)"
+            + (f" or took an action out of range ({invalid})" if invalid else "")
+            + "; nothing to report"
         )
     collisions = np.asarray(result.collisions)[finite]
     third = max(steps // 3, 1)
@@ -379,7 +382,8 @@ def _summary(result, steps: int) -> dict:
         "first_third_per_100": stat(collisions[:, :third].sum(1) * 100.0 / third),
         "last_third_per_100": stat(collisions[:, steps - third :].sum(1) * 100.0 / third),
         "collisions_per_10_mean": np.asarray(result.collisions_per_bin)[finite].mean(0).round(3).tolist(),
-        "nonfinite_seeds": int((~finite).sum()),
+        "nonfinite_seeds": int((~np.asarray(result.finite)).sum()),
+        "invalid_action_seeds": invalid,
     }
 
 
@@ -485,6 +489,8 @@ def _record_arg(args) -> list[int] | None:
         seed = _int_arg("--record", part, lo=0)
         if seed >= args.seeds:
             raise UsageError(f"--record: seed {seed} is not run (--seeds {args.seeds} runs seeds 0..{args.seeds - 1})")
+        if seed in seeds:
+            raise UsageError(f"--record: seed {seed} is given twice")
         seeds.append(seed)
     return seeds
 
@@ -766,6 +772,11 @@ def cmd_run(args) -> int:
         )
         if summary["nonfinite_seeds"]:
             print(f"{'':<9} ({summary['nonfinite_seeds']} of {args.seeds} seeds' DAs went non-finite and are left out)")
+        if summary["invalid_action_seeds"]:
+            print(
+                f"{'':<9} ({summary['invalid_action_seeds']} of {args.seeds} seeds took an action outside the "
+                "world's range, stopped, and are left out)"
+            )
     third = max(args.steps // 3, 1)
     da = {None: "RRNN", "perceptron": "perceptron"}.get(args.learner, str(args.learner).upper())
     legend = [f"{label}: {_VEHICLES[label].replace('RRNN', da)}" for label, _, _ in runs if label in _VEHICLES]
@@ -793,6 +804,8 @@ def cmd_compare(args) -> int:
         raise UsageError("compare: give two or more task names, or --sweeps DIR [DIR ...]")
     if args.reps < 1:
         raise UsageError(f"--reps: must be at least 1, got {args.reps}")
+    if args.reps > compare_lib.MAX_REPS:
+        raise UsageError(f"--reps: at most {compare_lib.MAX_REPS} bootstrap resamples, got {args.reps}")
     if args.seed < 0:
         raise UsageError(f"--seed: must be non-negative, got {args.seed}")
     if args.window_bins is not None and args.window_bins < 1:
@@ -829,6 +842,12 @@ def cmd_compare(args) -> int:
         if args.baseline is not None and args.baseline not in args.tasks:
             raise UsageError(f"--baseline: {args.baseline!r} is not one of the tasks ({', '.join(args.tasks)})")
         bin_steps = configs[0].bin_steps
+        bins = -(-args.steps // bin_steps)
+        if args.window_bins is not None and args.window_bins > bins:  # refused before the runs, not after
+            raise UsageError(
+                f"--window-bins: {args.window_bins} bins ({args.window_bins * bin_steps} steps) is longer than the "
+                f"run's {bins} bins; the criterion could never be reached"
+            )
         from ridax import engine
 
         for config in configs:  # too many seeds for this machine: one line, before anything runs
@@ -997,6 +1016,18 @@ def _interrupt_status(error: KeyboardInterrupt) -> int:
     return error.status if isinstance(error, Terminated) else 130
 
 
+#: The path arguments: an empty one would be the current folder (or no file), never what was meant.
+_PATH_ARGS = ("out", "arena", "save_da", "load_da", "load_teacher", "sweeps")
+
+
+def _check_paths(args) -> None:
+    for name in _PATH_ARGS:
+        value = getattr(args, name, None)
+        for path in value if isinstance(value, list) else [value]:
+            if path is not None and not str(path).strip():
+                raise UsageError(f"--{name.replace('_', '-')}: an empty path; give a file or folder")
+
+
 def main(argv=None) -> int:
     import signal
     import threading
@@ -1018,6 +1049,7 @@ def main(argv=None) -> int:
         return _interrupt_status(error)
     warnings.showwarning = _warning_line  # a known-divergent setting is one line on stderr
     try:
+        _check_paths(args)
         if getattr(args, "out", None) and args.command != "playback":  # a folder, before anything is computed
             _io.check_output_dir(args.out)
         commands = {

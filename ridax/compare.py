@@ -106,6 +106,11 @@ def _seed(seed: int, *key) -> int:
     return int(np.random.SeedSequence(words).generate_state(1, dtype=np.uint32)[0])
 
 
+#: The most bootstrap resamples a comparison draws (each is a full resample of every variant's
+#: seeds; more only takes longer, and 10**20 would never end).
+MAX_REPS = 10**7
+
+
 def _int(name: str, v, lo: int) -> int:
     return _validate.integer(name, v, lo=lo)
 
@@ -207,6 +212,7 @@ def compare_variants(
     seed: int = 0,
     baseline: str | None = None,
     nonfinite: dict | None = None,
+    invalid: dict | None = None,
 ) -> dict:
     """Compare the learning speed of two or more variants.
 
@@ -224,6 +230,8 @@ def compare_variants(
       baseline: the label every other variant is compared with (default: the first).
       nonfinite: label -> seeds already left out because their DA went non-finite (recorded
         in the report and the table); default the ``nonfinite`` attribute of :class:`Variants`.
+      invalid: label -> seeds left out because an action outside the world's range reached
+        their actuators (``Result.invalid_action_at``); default the ``invalid`` attribute.
 
     Returns:
       a JSON-able dict (95 % intervals throughout, lower is better for every measure)::
@@ -249,10 +257,11 @@ def compare_variants(
       (e.g. Cohen's d of two different constant samples); ``results.json`` writes them as null.
     """
     nonfinite = dict(nonfinite if nonfinite is not None else getattr(variants, "nonfinite", {}))
+    invalid = dict(invalid if invalid is not None else getattr(variants, "invalid", {}))
     data = _check_variants(variants)
     bin_steps = _int("bin_steps", bin_steps, 1)
     window_bins = None if window_bins is None else _int("window_bins", window_bins, 1)
-    reps = _int("reps", reps, 1)
+    reps = _validate.integer("reps", reps, lo=1, hi=MAX_REPS)
     seed = _int("seed", seed, 0)
     labels = list(data)
     if baseline is None:
@@ -295,6 +304,7 @@ def compare_variants(
             "curve": {"mean": mean.tolist(), "lo": lo.tolist(), "hi": hi.tolist()},
             "reached_criterion": float(np.mean(measures[label]["steps_to_criterion"] < bins * bin_steps)),
             "nonfinite_seeds": int(nonfinite.get(label, 0)),
+            "invalid_action_seeds": int(invalid.get(label, 0)),
         }
     descriptions = {
         "total": "collisions over the whole run",
@@ -462,6 +472,12 @@ def format_table(report: dict) -> str:
             "left out, their DA went non-finite (NaN or inf): "
             + ", ".join(f"{k} {n} seeds" for k, n in dropped.items())
         )
+    dropped = {k: v.get("invalid_action_seeds", 0) for k, v in report["variants"].items()}
+    if any(dropped.values()):
+        lines.append(
+            "left out, an action outside the world's range stopped the vehicle: "
+            + ", ".join(f"{k} {n} seeds" for k, n in dropped.items())
+        )
     return "\n".join(lines)
 
 
@@ -611,16 +627,20 @@ def write_outputs(report: dict, variants: dict, out_dir) -> list[Path]:
 # ---------------------------------------------------------------------------- sources of variants
 class Variants(dict):
     """label -> collisions per bin ``[seeds, bins]`` of the seeds whose DA stayed finite, with
-    ``nonfinite``: label -> the seeds left out (their DA went NaN or inf and the vehicle stopped)."""
+    ``nonfinite``: label -> the seeds left out (their DA went NaN or inf and the vehicle stopped),
+    and ``invalid``: label -> those left out because an action out of the world's range stopped it."""
 
     def __init__(self):
         super().__init__()
         self.nonfinite: dict[str, int] = {}
+        self.invalid: dict[str, int] = {}
 
-    def add(self, label: str, counts: np.ndarray, finite: np.ndarray) -> None:
+    def add(self, label: str, counts: np.ndarray, finite: np.ndarray, valid: np.ndarray | None = None) -> None:
         finite = np.asarray(finite, bool)
-        self[label] = counts[finite]
+        valid = np.ones_like(finite) if valid is None else np.asarray(valid, bool)
+        self[label] = counts[finite & valid]
         self.nonfinite[label] = int((~finite).sum())
+        self.invalid[label] = int((finite & ~valid).sum())
 
 
 def variants_from_run(
@@ -655,7 +675,9 @@ def variants_from_run(
     out = Variants()
     for name, config in configs.items():
         result = ridax.run(config, seed_array, steps, record="bins", progress=progress)
-        out.add(name, np.asarray(result.collisions_per_bin), np.asarray(result.finite))
+        out.add(
+            name, np.asarray(result.collisions_per_bin), np.asarray(result.finite), np.asarray(result.valid_actions)
+        )
     return out
 
 

@@ -42,7 +42,7 @@ from ridax.devices import resolve as resolve_devices, shard_seeds
 from ridax.core import Teacher
 from ridax.protocols import Legs
 from ridax.reflexes import PolicyReflex
-from ridax.worlds.grid.world import GridWorld, Pose, Predator
+from ridax.worlds.grid.world import N_REFLEX_ACTIONS, GridWorld, Pose, Predator
 from ridax.learners.rrnn import RRNN
 
 RECORDS = ("full", "bins", "telemetry")
@@ -122,6 +122,8 @@ class VehicleConfig:
     faults: tuple = ()
 
     def __post_init__(self):
+        if not isinstance(self.name, str) or not self.name:
+            raise ValueError(f"name: expected a non-empty str (the label in reports), got {self.name!r}")
         if self.predator is not None:
             if not isinstance(self.predator, Predator):
                 raise ValueError(
@@ -147,6 +149,9 @@ class VehicleConfig:
             raise ValueError("reflexes: expected a tuple of reflexes")
         if not self.da_inputs or any(name not in DA_INPUTS for name in self.da_inputs):
             raise ValueError(f"da_inputs: {self.da_inputs!r}; each must be one of {sorted(DA_INPUTS)}")
+        twice = sorted({name for name in self.da_inputs if list(self.da_inputs).count(name) > 1})
+        if twice:
+            raise ValueError(f"da_inputs: {twice[0]!r} is given twice; the DA would read the same sense twice")
         if not isinstance(self.shaping, tuple):
             raise ValueError("shaping: expected a tuple of reflexes")
         for shaper in self.shaping:
@@ -194,7 +199,13 @@ class VehicleConfig:
         for field, components in (("reflexes", self.reflexes), ("shaping", self.shaping)):
             checkable = tuple(r for r in components if not isinstance(r, PolicyReflex))  # its state is a trained DA's
             core.check_ranks(components, where=field)
-            core.check_actions(checkable, world.senses_spec(), world.action_spec, where=field)
+            core.check_actions(  # a shaping reflex's action is never taken: only the RIs' range matters
+                checkable,
+                world.senses_spec(),
+                world.action_spec,
+                where=field,
+                action_range=(0, N_REFLEX_ACTIONS) if field == "reflexes" else None,
+            )
         _validate.number("collision_reinforcement", self.collision_reinforcement, -1e6, 1e6)
         _validate.integer("near_max", self.near_max, lo=0)
         _validate.integer("middle_max", self.middle_max, lo=self.near_max)
@@ -206,6 +217,10 @@ class VehicleConfig:
         """A copy with ``changes``. A new ``arena`` without a new ``start`` moves a start that was
         the old map's start cell (its ``S``, or (2, 2)) to the new map's, keeping the heading, so
         ``task1().replace(arena=my_map)`` starts on my_map's ``S``."""
+        fields = [f.name for f in dataclasses.fields(self)]
+        unknown = sorted(set(changes) - set(fields))
+        if unknown:
+            raise ValueError(f"{unknown[0]}: not a field of VehicleConfig (fields: {', '.join(fields)})")
         protocol = changes.get("protocol", self.protocol)
         if "start" in changes and protocol is not None:
             raise ValueError("start: a legs protocol starts each leg at its own start; change protocol.starts")
@@ -298,6 +313,7 @@ class VehicleState:
     nonfinite_at: jnp.ndarray = -1  # int32 [], the step its DA's state first held a NaN or inf (-1: never)
     world: Any = None  # the world's moving objects (a PredatorState), None without any
     faults: tuple = ()  # per fault: a stuck sensor's reading or a removed DA's state, else None (ridax.faults)
+    invalid_action_at: jnp.ndarray = -1  # int32 [], the step an action out of the world's range first won (-1: never)
 
 
 @struct.dataclass
@@ -367,6 +383,11 @@ class Result:
       after every bin, so a NaN that has not reached the signals is found by the bin's end.
       From that step the vehicle stops: it no longer moves and its steps count for no
       component, so it never passes for a good performer; statistics leave it out (:attr:`finite`).
+    invalid_action_at: int32 [S], the first step (counted as ``nonfinite_at`` counts) the action
+      reaching the actuators was outside the world's range (a move 0..4 from the DA, or also
+      STAY 5 and FLASH 6 from an RI; a user's reflex proposing 9 or -1), -1 where none was. Such
+      an action is never taken, wrapped or clipped: the vehicle sits out from that step on, as
+      for a non-finite DA, and statistics leave it out too (:attr:`healthy`).
     final: the VehicleState after the last step (learner state included).
     """
 
@@ -381,6 +402,7 @@ class Result:
     leg_collisions: Any = None
     light_found: Any = None
     nonfinite_at: Any = None
+    invalid_action_at: Any = None
     collisions: Any = None
     winner: Any = None
     reinforcement: Any = None
@@ -419,6 +441,17 @@ class Result:
     def finite(self):
         """bool [S]: the seed's DA (and trained-DA RIs) stayed finite for the whole run."""
         return self.nonfinite_at < 0
+
+    @property
+    def valid_actions(self):
+        """bool [S]: every action that reached the seed's actuators was in the world's range."""
+        return self.invalid_action_at < 0 if self.invalid_action_at is not None else np.ones(np.shape(self.seeds), bool)
+
+    @property
+    def healthy(self):
+        """bool [S]: the seed's vehicle ran to the end: :attr:`finite` and :attr:`valid_actions`.
+        Statistics use these seeds."""
+        return self.finite & self.valid_actions
 
 
 def make_vehicle(config: VehicleConfig, record_telemetry: bool = False):
@@ -463,6 +496,7 @@ def make_vehicle(config: VehicleConfig, record_telemetry: bool = False):
             nonfinite_at=jnp.where(all_finite((learner_state, reflex_states)), -1, 0).astype(jnp.int32),
             world=world.init_objects(),
             faults=fault_lib.init_state(faults, world.senses_spec(), learner_state),
+            invalid_action_at=jnp.int32(-1),
         )
 
     def noise(components, seed, t, stream):
@@ -534,8 +568,13 @@ def make_vehicle(config: VehicleConfig, record_telemetry: bool = False):
 
         # A DA whose state holds a NaN or inf stops the vehicle from the step it is found: it
         # no longer moves, and its steps count for no component (never as a good performer).
-        healthy = (state.nonfinite_at < 0) & all_finite(agent.learner, SMALL_LEAF)
-        nonfinite_at = jnp.where((state.nonfinite_at < 0) & ~healthy, t1, state.nonfinite_at)
+        # So does an action outside the world's range reaching the actuators (a user's reflex
+        # proposing 9 or -1): it is never taken, wrapped or clipped.
+        finite = (state.nonfinite_at < 0) & all_finite(agent.learner, SMALL_LEAF)
+        nonfinite_at = jnp.where((state.nonfinite_at < 0) & ~finite, t1, state.nonfinite_at)
+        in_range = world.valid_action(action, winner > 0)
+        invalid_action_at = jnp.where((state.invalid_action_at < 0) & ~in_range, t1, state.invalid_action_at)
+        healthy = finite & (invalid_action_at < 0)
 
         old_pose = pose
         turn_da = config.blocked_da_move != "stay"
@@ -574,6 +613,7 @@ def make_vehicle(config: VehicleConfig, record_telemetry: bool = False):
             nonfinite_at=nonfinite_at,
             world=world.advance(state.world, Pose(row=state.row, col=state.col, heading=state.heading), action, pose),
             faults=fault_states,
+            invalid_action_at=invalid_action_at.astype(jnp.int32),
         )
         record = StepRecord(
             collided=collided,
@@ -756,6 +796,7 @@ def make_run_one(config: VehicleConfig, steps: int, record: str = "full"):
             overrides_per_bin=bins.overrides,
             final=state,
             nonfinite_at=state.nonfinite_at,
+            invalid_action_at=state.invalid_action_at,
             **full,
         )
 
@@ -778,13 +819,20 @@ def make_run(config: VehicleConfig, steps: int | None = None, record: str = "ful
     Jit it with :func:`ridax.jit`, not ``jax.jit``, to keep each seed's floats independent of
     the batch size (see :data:`BATCH_INVARIANT_OPTIONS`).
     """
+    if not isinstance(config, VehicleConfig):
+        raise ValueError(f"config: expected a VehicleConfig, got {type(config).__name__}")
     steps = config.protocol_steps if steps is None else steps
     _validate.integer("steps", steps, lo=1, hi=MAX_STEPS)
     _validate.choice("record", record, RECORDS)
     run_one = make_run_one(config, steps, record)
+    params_structure = jax.tree.structure(config.params())
 
     def run_fn(seeds, params: Params, learner=None, policy_states=None) -> Result:
         _check_seed_input(seeds)
+        if not isinstance(params, Params) or jax.tree.structure(params) != params_structure:
+            raise ValueError(
+                f"params: expected config.params()'s structure (a ridax.Params), got {type(params).__name__}"
+            )
         return jax.vmap(run_one, in_axes=(0, None, 0, 0))(seeds, params, learner, policy_states)
 
     return run_fn
@@ -1114,6 +1162,12 @@ def run(
     check_memory(config, n_seeds, int(steps), record)
     devices = resolve_devices(devices)
     params = check_params(config, params)
+    for (path, leaf), want in zip(jax.tree_util.tree_flatten_with_path(params)[0], jax.tree.leaves(config.params())):
+        if np.shape(leaf) != np.shape(want):  # one params for every seed; a grid is ridax.sweep's (or make_run + vmap)
+            raise ValueError(
+                f"params{jax.tree_util.keystr(path)}: shape {np.shape(leaf)}, expected {np.shape(want)} "
+                "(run shares one value among the seeds; sweep a grid with ridax.sweep)"
+            )
     fault_lib.check_schedule(config, int(steps), params)
     config = generalised(config, varying_learner_fields(config, params))
     warn_divergence(config, params)
@@ -1123,6 +1177,8 @@ def run(
         policy_states = check_policy_states(config, policy_states if policy_states is not None else {}, len(seed_array))
     if chunk_seeds is not None:
         _validate.integer("chunk_seeds", chunk_seeds, lo=1)
+    if progress is not None:  # None: no bar; a truthy "no" is not True
+        _validate.flag("progress", progress)
     run_fn = _compiled(config, int(steps), record)
     from ridax.sweep.chunking import arenas_per_chunk
 

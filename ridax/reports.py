@@ -172,30 +172,53 @@ def _run(config, seeds, steps, learner=None, progress=None, label="", policy_sta
 
 
 def finite_seeds(results: dict):
-    """(results of the seeds whose DA stayed finite in every vehicle, {vehicle: non-finite
-    seeds}, note lines). Statistics use the first, so a vehicle whose DA went NaN (and stopped)
-    never passes for a good performer; the note names the count. ValueError if fewer than 2
+    """(results of the seeds whose vehicle stayed healthy in every vehicle, {vehicle: non-finite
+    seeds}, note lines). Statistics use the first, so a vehicle whose DA went NaN, or that was
+    given an action outside the world's range (``Result.invalid_action_at``; either stops it),
+    never passes for a good performer; the note names the counts. ValueError if fewer than 2
     seeds are left."""
     finite = {name: np.asarray(r.finite) for name, r in results.items()}
+    valid = {name: np.asarray(r.valid_actions) for name, r in results.items()}
     counts = {name: int((~f).sum()) for name, f in finite.items()}
-    if not any(counts.values()):
+    invalid = {name: int((~v).sum()) for name, v in valid.items()}
+    if not any(counts.values()) and not any(invalid.values()):
         return results, counts, []
-    keep = np.logical_and.reduce(list(finite.values()))
+    keep = np.logical_and.reduce([finite[name] & valid[name] for name in results])
     n = int(keep.size)
     if keep.sum() < 2:
         raise ValueError(
-            f"every seed but {int(keep.sum())} of {n} had a DA that went non-finite "
-            f"({', '.join(f'{k} {v}' for k, v in counts.items())}); nothing to report"
+            f"every seed but {int(keep.sum())} of {n} had a DA that went non-finite or an action out of range "
+            f"({', '.join(f'{k} {v}' + (f' + {invalid[k]}' if invalid[k] else '') for k, v in counts.items())}); "
+            "nothing to report"
         )
-    first = {name: int(np.asarray(r.nonfinite_at)[~finite[name]].min()) for name, r in results.items() if counts[name]}
-    note = (
-        "non-finite DAs (NaN or inf in the state): "
-        + ", ".join(
-            f"{name} {counts[name]} of {n} seeds" + (f" (first at step {first[name]})" if counts[name] else "")
-            for name in results
+    parts = []
+    if any(counts.values()):
+        first = {
+            name: int(np.asarray(r.nonfinite_at)[~finite[name]].min()) for name, r in results.items() if counts[name]
+        }
+        parts.append(
+            "non-finite DAs (NaN or inf in the state): "
+            + ", ".join(
+                f"{name} {counts[name]} of {n} seeds" + (f" (first at step {first[name]})" if counts[name] else "")
+                for name in results
+            )
         )
-        + f"; the figures above use the {int(keep.sum())} seeds finite in every vehicle"
-    )
+    if any(invalid.values()):
+        first = {
+            name: int(np.asarray(r.invalid_action_at)[~valid[name]].min())
+            for name, r in results.items()
+            if invalid[name]
+        }
+        parts.append(
+            "actions outside the world's range (the vehicle stopped): "
+            + ", ".join(
+                f"{name} {invalid[name]} of {n} seeds" + (f" (first at step {first[name]})" if invalid[name] else "")
+                for name in results
+            )
+        )
+    note = "; ".join(parts) + f"; the figures above use the {int(keep.sum())} seeds healthy in every vehicle"
+    if not any(invalid.values()):  # the wording of the reports before actions were checked
+        note = note.replace("healthy in every vehicle", "finite in every vehicle")
     sliced = {name: jax.tree.map(lambda a: a[keep], r) for name, r in results.items()}
     return sliced, counts, [note]
 

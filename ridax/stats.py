@@ -154,7 +154,7 @@ def mean_summary(x, lower: float | None = None) -> dict:
     "bootstrap" ("t" otherwise): an interval is never cut to a bound the data did not reach.
     Where every seed gave the same value the interval would have zero width: ``ci95`` is then
     None and ``all_equal`` True, and :func:`format_ci` writes "x (all n equal)"."""
-    arr = np.asarray(x, np.float64)
+    arr = _as_array("x", x, (1,))
     mean, lo, hi = mean_ci(arr)
     out = {"mean": float(mean), "ci95": [float(lo), float(hi)], "n": int(arr.size), "ci_method": "t"}
     if arr.size and np.ptp(arr) == 0:
@@ -185,7 +185,11 @@ def format_ci(point, ci, digits: int = 2, width: int = 0, n: int | None = None) 
 def proportion_summary(successes, confidence: float = 0.95) -> dict:
     """{"share", "ci95", "n", "k"}: the share of True in 1-D bool ``successes`` with its Wilson
     score interval (never zero-width, never outside [0, 1], even at 0 or n of n)."""
-    arr = np.asarray(successes, bool).reshape(-1)
+    given = np.asarray(successes) if successes is not None else np.asarray([None])
+    if given.dtype.kind not in "biuf" or (given.dtype.kind != "b" and not np.isin(given, (0, 1)).all()):
+        shown = given.dtype if given.dtype.kind not in "iuf" else "values other than 0 and 1"
+        raise ValueError(f"successes must be bools (or 0/1), got {shown}")  # NaN would count as a success
+    arr = given.astype(bool).reshape(-1)
     if arr.size == 0:
         raise ValueError("successes must not be empty")
     k, n = int(arr.sum()), int(arr.size)
@@ -517,7 +521,14 @@ def adjust_p(p_values, method: str = "bh") -> np.ndarray:
     and are not counted among the k tests."""
     if method not in ("bh", "by"):
         raise ValueError(f"method: {method!r}; expected 'bh' or 'by'")
-    p = np.asarray(p_values, np.float64).reshape(-1)
+    if p_values is None:
+        raise ValueError("p_values must be a 1-D array of p-values, got None")
+    try:
+        p = np.asarray(p_values, np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"p_values must be a numeric array: {exc}") from None
+    if p.ndim != 1:
+        raise ValueError(f"p_values must be 1-D (one p per test), got shape {p.shape}")
     out = np.full(p.shape, np.nan)
     tested = ~np.isnan(p)
     if np.any((p[tested] < 0) | (p[tested] > 1)):

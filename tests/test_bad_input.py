@@ -389,3 +389,287 @@ def test_a_numpy_bool_is_a_flag():
     import numpy as np
 
     assert tasks.task1(ri=np.bool_(False)).reflexes == ()
+
+
+# ------------------------------------------------------------------- round two, continued
+# A reflex's action outside the world's range (issue 25): refused at config time where it is a
+# constant of the trace, recorded as ``invalid_action_at`` (and the vehicle stopped) where traced.
+import dataclasses  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from ridax.core import Proposal  # noqa: E402
+
+
+@dataclasses.dataclass(frozen=True)
+class _Always:
+    """A reflex that always takes control with one constant action."""
+
+    action: int = 9
+    name: str = "always"
+    rank: int = 9
+    n_noise: int = 0
+
+    def params(self):
+        return ()
+
+    def init(self):
+        return jnp.int32(0)
+
+    def propose(self, params, state, senses, below, u):
+        return Proposal(jnp.bool_(True), jnp.int32(self.action), jnp.float32(0.0)), state
+
+
+@dataclasses.dataclass(frozen=True)
+class _AtStep:
+    """A reflex that takes control at its ``at``-th step only, with the action in its params
+    (traced: one compiled program for every action)."""
+
+    at: int = 4
+    name: str = "at_step"
+    rank: int = 9
+    n_noise: int = 0
+
+    def params(self):
+        return {"action": jnp.int32(2)}
+
+    def init(self):
+        return jnp.int32(0)
+
+    def propose(self, params, state, senses, below, u):
+        t = state + 1
+        fire = t == self.at
+        return Proposal(fire, jnp.where(fire, params["action"], below).astype(jnp.int32), jnp.float32(0.0)), t
+
+
+@pytest.mark.parametrize("action", [9, -1, 7, 2**31 - 1])
+def test_a_reflex_that_always_proposes_an_action_outside_the_world_is_refused(action):
+    config = tasks.task1()
+    with pytest.raises(
+        ValueError, match=rf"reflexes: reflex 'always' always proposes action {action}, outside .* 0..6"
+    ):
+        config.replace(reflexes=config.reflexes + (_Always(action),))
+    for fine in (0, 4, 5, 6):  # the five moves, STAY and FLASH
+        config.replace(reflexes=config.reflexes + (_Always(fine),))
+    config.replace(shaping=(_Always(9, rank=3),))  # a shaping reflex's action is never taken
+
+
+@pytest.fixture(scope="module")
+def at_step_runs():
+    """task 1 with an RI that wins step 4 with action 9, -1 or 2 (one compiled program)."""
+    config = tasks.task1()
+    config = config.replace(reflexes=config.reflexes + (_AtStep(at=4),))
+    out = {}
+    for action in (9, -1, 2):
+        params = config.params()
+        params = params.replace(reflexes=params.reflexes[:-1] + ({"action": jnp.int32(action)},))
+        out[action] = ridax.run(config, seeds=4, steps=8, params=params, record="full")
+    return out
+
+
+@pytest.mark.parametrize("action", [9, -1])
+def test_invalid_action_at_is_the_first_step_an_out_of_range_action_won(at_step_runs, action):
+    """Never wrapped (-1 would be R) nor taken as STAY (9): the vehicle sits out from that step
+    on, as for a non-finite DA; a valid action at the same step is the control."""
+    bad, good = at_step_runs[action], at_step_runs[2]
+    assert np.asarray(bad.invalid_action_at).tolist() == [4] * 4
+    assert np.asarray(good.invalid_action_at).tolist() == [-1] * 4
+    assert np.asarray(bad.nonfinite_at).tolist() == [-1] * 4 and bool(np.asarray(bad.finite).all())
+    assert not np.asarray(bad.healthy).any() and np.asarray(good.healthy).all()
+    winner = np.asarray(bad.winner)
+    assert (winner[:, 3:] == -1).all() and (winner[:, :3] >= 0).all()  # step k is record index k - 1
+    assert (np.asarray(good.winner)[:, 3] == 2).all()  # the RI (rank 2 of 2) won step 4
+    poses = np.asarray(bad.poses)
+    assert (poses[:, 4:] == poses[:, 3:4]).all()  # it stopped where step 3 left it
+    np.testing.assert_array_equal(poses[:, :4], np.asarray(good.poses)[:, :4])
+    assert int(np.asarray(bad.collisions)[:, 3:].sum()) == 0
+
+
+def test_the_reports_health_lines_name_out_of_range_actions(at_step_runs):
+    from ridax import reports
+
+    good = at_step_runs[2]
+    some = good.replace(invalid_action_at=jnp.asarray([-1, 4, -1, -1], jnp.int32))
+    sliced, counts, notes = reports.finite_seeds({"RIDA": some, "other": good})
+    assert counts == {"RIDA": 0, "other": 0} and np.asarray(sliced["RIDA"].seeds).tolist() == [0, 2, 3]
+    assert notes == [
+        "actions outside the world's range (the vehicle stopped): RIDA 1 of 4 seeds (first at step 4), "
+        "other 0 of 4 seeds; the figures above use the 3 seeds healthy in every vehicle"
+    ]
+    assert reports.finite_seeds({"RIDA": good})[2] == []  # the control: no line
+    summary = cli._summary(some, 8)
+    assert summary["invalid_action_seeds"] == 1 and summary["nonfinite_seeds"] == 0
+    with pytest.raises(ValueError, match="or an action out of range"):
+        reports.finite_seeds({"RIDA": at_step_runs[9]})
+    variants = ridax.compare.Variants()
+    variants.add("RIDA", np.asarray(some.collisions_per_bin), np.asarray(some.finite), np.asarray(some.valid_actions))
+    assert variants["RIDA"].shape[0] == 3 and variants.invalid == {"RIDA": 1} and variants.nonfinite == {"RIDA": 0}
+
+
+# The public API's bad input by kind: each refused in plain Python, before anything compiles.
+def _T1():
+    return tasks.task1()
+
+
+_MAKE_RUN = ridax.engine.make_run  # as imported: no_compiling replaces it, and make_run itself compiles nothing
+
+
+def _sweep(tmp_path, **kwargs):
+    kwargs = {"grid": None, "out": tmp_path / "s", "progress": False, **kwargs}
+    return ridax.sweep("task1", 2, 5, **kwargs)
+
+
+def _params_with(name, value):
+    from ridax.sweep.grid import set_param
+
+    return set_param(_T1(), _T1().params(), name, value)
+
+
+def _key():
+    import jax
+
+    return jax.random.PRNGKey(0)
+
+
+WRONG_TYPE = {
+    "make_run-config": (lambda t: _MAKE_RUN("task1", 5), r"config: expected a VehicleConfig, got str"),
+    "run_fn-params": (
+        lambda t: _MAKE_RUN(_T1(), 5)(jnp.arange(2, dtype=jnp.uint32), None),
+        r"params: expected config.params\(\)'s structure",
+    ),
+    "run-progress": (lambda t: ridax.run(_T1(), seeds=2, steps=3, progress="no"), r"progress: expected True or False"),
+    "sweep-repair": (lambda t: _sweep(t, repair="yes"), r"repair: expected True or False, got 'yes'"),
+    "sweep-out": (lambda t: _sweep(t, out=3), r"out: expected a sweep directory path, got 3"),
+    "config-name": (lambda t: _T1().replace(name=3), r"name: expected a non-empty str"),
+    "config-unknown-field": (lambda t: _T1().replace(bogus=1), r"bogus: not a field of VehicleConfig"),
+    "arena-name": (lambda t: ridax.arena.from_ascii("....\n....\n", name=3), r"arena name: expected a non-empty str"),
+    "arena-load": (lambda t: ridax.arena.load(3), r"arena: expected a map file path .* got 3"),
+    "arbitrate-reinforcement": (
+        lambda t: core.arbitrate(jnp.int32(0), [core.Proposal(True, jnp.int32(1), "x")]),
+        r"proposals\[0\].reinforcement: expected a number",
+    ),
+    "arbitrate-preempts": (
+        lambda t: core.arbitrate(jnp.int32(0), [core.Proposal(True, jnp.int32(1), 0.0, "x")]),
+        r"proposals\[0\].preempts: expected a bool",
+    ),
+    "env-step-state": (lambda t: ridax.ArenaEnv().step(_key(), None, 2), r"state: expected the EnvState"),
+    "checkpoint-load": (lambda t: ridax.checkpoint.load(3, {}), r"path: expected a checkpoint file path, got 3"),
+    "checkpoint-save": (lambda t: ridax.checkpoint.save(3, {"w": jnp.zeros(2)}, {}), r"path: expected a file path"),
+    "stats-adjust_p": (lambda t: ridax.stats.adjust_p(["a"]), r"p_values must be a numeric array"),
+    "stats-proportion": (lambda t: ridax.stats.proportion_summary(["x"]), r"successes must be bools"),
+}
+
+
+@pytest.mark.parametrize("call, words", list(WRONG_TYPE.values()), ids=list(WRONG_TYPE))
+def test_a_wrong_type_is_refused_naming_the_field(tmp_path, no_compiling, call, words):
+    with pytest.raises(ValueError, match=words):
+        call(tmp_path)
+    assert not (tmp_path / "s").exists()
+
+
+WRONG_SHAPE = {
+    "run-params-leaf": (
+        lambda: ridax.run(_T1(), seeds=2, steps=3, params=_params_with("learner.action_rate", jnp.full((2, 2), 0.3))),
+        r"params\.learner\.action_rate: shape \(2, 2\), expected \(\) \(run shares one value",
+    ),
+    "stats-adjust_p-2d": (lambda: ridax.stats.adjust_p(np.full((2, 2), 0.5)), r"p_values must be 1-D"),
+    "stats-mean_summary-2d": (lambda: ridax.stats.mean_summary(np.ones((3, 3))), r"x must be 1-D, got shape \(3, 3\)"),
+}
+
+
+@pytest.mark.parametrize("call, words", list(WRONG_SHAPE.values()), ids=list(WRONG_SHAPE))
+def test_a_wrong_shape_is_refused_naming_the_field(no_compiling, call, words):
+    with pytest.raises(ValueError, match=words):
+        call()
+
+
+DUPLICATE = {
+    "da_inputs": (lambda: _T1().replace(da_inputs=("sonar", "sonar")), r"da_inputs: 'sonar' is given twice"),
+}
+
+
+@pytest.mark.parametrize("call, words", list(DUPLICATE.values()), ids=list(DUPLICATE))
+def test_a_duplicate_is_refused_naming_it(call, words):
+    with pytest.raises(ValueError, match=words):
+        call()
+
+
+OUT_OF_RANGE = {
+    "sweep-int-overflow": (
+        lambda t: _sweep(t, grid={"collision.sustain": [10**12]}),
+        r"grid collision.sustain: 1000000000000 does not fit the leaf's int32",
+    ),
+    "sweep-float32-overflow": (
+        lambda t: _sweep(t, grid={"collision_reinforcement": [1e300]}),
+        r"grid collision_reinforcement: 1e\+300 overflows the leaf's float32",
+    ),
+    "compare-reps": (
+        lambda t: ridax.compare.compare_variants({"a": np.ones((3, 4), int), "b": np.zeros((3, 4), int)}, reps=10**20),
+        r"reps: 100000000000000000000 is above the allowed maximum 10000000",
+    ),
+    "stats-proportion-not-0-1": (lambda t: ridax.stats.proportion_summary([0, 2, 1]), r"values other than 0 and 1"),
+}
+
+
+@pytest.mark.parametrize("call, words", list(OUT_OF_RANGE.values()), ids=list(OUT_OF_RANGE))
+def test_an_out_of_range_or_huge_value_is_refused_naming_the_field(tmp_path, no_compiling, call, words):
+    with pytest.raises(ValueError, match=words):
+        call(tmp_path)
+    assert not (tmp_path / "s").exists()
+
+
+NAN = {
+    "run-params": (
+        lambda: ridax.run(_T1(), seeds=2, steps=3, params=_params_with("learner.action_rate", float("nan"))),
+        r"params.learner.action_rate: must be finite",
+    ),
+    "stats-proportion": (lambda: ridax.stats.proportion_summary([float("nan")] * 3), r"successes must be bools"),
+    "stats-mean_summary": (lambda: ridax.stats.mean_summary([1.0, float("inf")]), r"x contains NaN or inf"),
+}
+
+
+@pytest.mark.parametrize("call, words", list(NAN.values()), ids=list(NAN))
+def test_nan_and_inf_are_refused_naming_the_field(no_compiling, call, words):
+    with pytest.raises(ValueError, match=words):
+        call()
+
+
+EMPTY = {
+    "sweep-out": (lambda t: _sweep(t, out=""), r"out: expected a sweep directory path, got ''"),
+    "arena-load": (lambda t: ridax.arena.load(""), r"arena: expected a map file path"),
+    "checkpoint-save": (lambda t: ridax.checkpoint.save("", {"w": jnp.zeros(2)}, {}), r"path: expected a file path"),
+    "stats-adjust_p-none": (
+        lambda t: ridax.stats.adjust_p(None),
+        r"p_values must be a 1-D array of p-values, got None",
+    ),
+}
+
+
+@pytest.mark.parametrize("call, words", list(EMPTY.values()), ids=list(EMPTY))
+def test_an_empty_value_is_refused_naming_the_field(tmp_path, no_compiling, call, words):
+    with pytest.raises(ValueError, match=words):
+        call(tmp_path)
+
+
+@pytest.mark.parametrize(
+    "argv, words",
+    [
+        (["run", "task1", "--out", ""], "--out: an empty path"),
+        (["run", "task1", "--arena", ""], "--arena: an empty path"),
+        (["run", "task1", "--save-da", ""], "--save-da: an empty path"),
+        (["compare", "task1", "task0", "--out", ""], "--out: an empty path"),
+        (["reproduce", "--seeds", "8", "--out", ""], "--out: an empty path"),
+        (["run", "task1", "--out", "{tmp}", "--record", "1,1"], "--record: seed 1 is given twice"),
+        (["compare", "task1", "task0", "--reps", "1" * 20], "--reps: at most 10000000 bootstrap resamples"),
+        (["compare", "task1", "task0", "--steps", "30", "--window-bins", "999"], "--window-bins: 999 bins .* run's 3"),
+    ],
+    ids=["run-out", "arena", "save-da", "compare-out", "reproduce-out", "record-twice", "reps-huge", "window-bins"],
+)
+def test_command_line_empty_duplicate_and_huge_values_are_one_line_before_compiling(
+    tmp_path, capsys, no_compiling, argv, words
+):
+    argv = [a.replace("{tmp}", str(tmp_path / "o")) for a in argv]
+    assert cli.main([*argv, "--seeds", "2", "--no-progress"] if argv[0] != "reproduce" else argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and re.search(words, err), err
+    assert not (tmp_path / "o").exists()

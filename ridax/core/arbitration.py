@@ -62,6 +62,15 @@ def _kind(dtype) -> str:
     return "int" if kind in "iu" else {"f": "float", "b": "bool", "c": "complex"}.get(kind, kind)
 
 
+def _dtype(x):
+    """x's dtype: an array's (traced or not) or a Python scalar's; "O" for anything else (text)."""
+    if hasattr(x, "dtype"):
+        return x.dtype
+    if isinstance(x, (bool, int, float)):
+        return jnp.result_type(x)
+    return jnp.dtype("O")
+
+
 def _check_proposals(da_action, proposals) -> tuple:
     """The proposals as a tuple, each checked against phi_DA's layout (static: structure, shapes
     and dtype kinds; ``active`` a bool, ``reinforcement`` shaped as ``active``). ValueError
@@ -92,6 +101,13 @@ def _check_proposals(da_action, proposals) -> tuple:
                 f"proposals[{k - 1}].active: expected a bool, got {_kind(jnp.result_type(p.active))} "
                 "(compare explicitly, e.g. x > 0.2)"
             )
+        if _kind(_dtype(p.reinforcement)) not in ("float", "int", "bool"):
+            raise ValueError(
+                f"proposals[{k - 1}].reinforcement: expected a number (float32 R_k), "
+                f"got {type(p.reinforcement).__name__}"
+            )
+        if _kind(_dtype(p.preempts)) != "bool":
+            raise ValueError(f"proposals[{k - 1}].preempts: expected a bool, got {type(p.preempts).__name__}")
         if jnp.shape(p.reinforcement) != jnp.shape(p.active):
             raise ValueError(
                 f"proposals[{k - 1}].reinforcement: expected shape {list(jnp.shape(p.active))} (one R per activation), "

@@ -163,11 +163,13 @@ def reinforce(state: RidaState, decision: Decision, reward) -> RidaState:
     )
 
 
-def check_reflexes(reflexes: Sequence, senses_spec: dict, action_spec, where: str = "reflexes") -> tuple:
+def check_reflexes(
+    reflexes: Sequence, senses_spec: dict, action_spec, where: str = "reflexes", action_range=None
+) -> tuple:
     """Validate RIs before tracing (:func:`check_ranks`, then :func:`check_actions`); returns
     them sorted by rank. ValueError names the reflex."""
     check_ranks(reflexes, where)
-    check_actions(reflexes, senses_spec, action_spec, where)
+    check_actions(reflexes, senses_spec, action_spec, where, action_range)
     return tuple(sorted(reflexes, key=lambda r: r.rank))
 
 
@@ -194,10 +196,15 @@ def check_ranks(reflexes: Sequence, where: str = "reflexes") -> None:
         raise ValueError(f"{where}: components {names} share rank {clashes[0]}; ranks must be unique")
 
 
-def check_actions(reflexes: Sequence, senses_spec: dict, action_spec, where: str = "reflexes") -> None:
-    """Each ``propose``, traced abstractly (``jax.eval_shape``) on ``senses_spec`` and
+def check_actions(
+    reflexes: Sequence, senses_spec: dict, action_spec, where: str = "reflexes", action_range=None
+) -> None:
+    """Each ``propose``, traced abstractly (``jax.make_jaxpr``) on ``senses_spec`` and
     ``action_spec`` (pytrees of ShapeDtypeStruct or arrays), runs and proposes actions of the
-    world's structure, shapes and dtype kinds."""
+    world's structure, shapes and dtype kinds. ``action_range``: (lo, hi), the integer actions
+    the world takes (lo <= a < hi); an action leaf that is a constant of the trace (a reflex
+    that always proposes 9) must lie in it. A traced action is the engine's to check, step by
+    step (``invalid_action_at``)."""
     want = jax.tree.map(
         lambda a: (
             a if isinstance(a, jax.ShapeDtypeStruct) else jax.ShapeDtypeStruct(jnp.shape(a), jnp.asarray(a).dtype)
@@ -206,8 +213,9 @@ def check_actions(reflexes: Sequence, senses_spec: dict, action_spec, where: str
     )
     for reflex in reflexes:
         try:
-            proposal, _ = jax.eval_shape(
-                lambda p, s, senses, below, u, r=reflex: r.propose(p, s, senses, below, u),
+            closed, (proposal, _) = jax.make_jaxpr(
+                lambda p, s, senses, below, u, r=reflex: r.propose(p, s, senses, below, u), return_shape=True
+            )(
                 reflex.params(),
                 reflex.init(),
                 senses_spec,
@@ -229,6 +237,34 @@ def check_actions(reflexes: Sequence, senses_spec: dict, action_spec, where: str
             jax.eval_shape(lambda a, p: _check_proposals(a, [p]), want, Proposal(*proposal))
         except ValueError as error:
             raise ValueError(f"{where}: reflex {reflex.name!r} failed: {error}".replace("proposals[0].", "")) from None
+        if action_range is not None:
+            _check_constant_actions(closed, proposal, reflex.name, where, action_range)
+
+
+def _check_constant_actions(closed, proposal, name: str, where: str, action_range) -> None:
+    """The action leaves of ``propose``'s trace that are constants (literals or closed-over
+    arrays) hold only integers in ``action_range``; ValueError names the reflex and the value."""
+    import numpy as np
+
+    lo, hi = action_range
+    n_active = len(jax.tree.leaves(proposal[0]))
+    n_action = len(jax.tree.leaves(proposal[1]))
+    consts = dict(zip(closed.jaxpr.constvars, closed.consts))
+    for var in closed.jaxpr.outvars[n_active : n_active + n_action]:
+        if isinstance(var, jax.extend.core.Literal):
+            value = np.asarray(var.val)
+        elif var in consts:
+            value = np.asarray(consts[var])
+        else:
+            continue  # traced: checked as the vehicle runs
+        if value.dtype.kind not in "iu":
+            continue
+        bad = value[(value < lo) | (value >= hi)]
+        if bad.size:
+            raise ValueError(
+                f"{where}: reflex {name!r} always proposes action {int(bad.flat[0])}, outside this world's "
+                f"actions {lo}..{hi - 1}"
+            )
 
 
 def _layout(tree) -> str:

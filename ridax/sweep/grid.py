@@ -103,6 +103,11 @@ def _coerce(name: str, dtype: np.dtype, value):
                 raise ValueError(f"grid {name}: expected an integer, got {value!r}") from None
         if isinstance(value, bool) or not isinstance(value, numbers.Integral):
             raise ValueError(f"grid {name}: expected an integer, got {value!r} ({type(value).__name__})")
+        info = np.iinfo(dtype)
+        if not info.min <= int(value) <= info.max:
+            raise ValueError(
+                f"grid {name}: {int(value)} does not fit the leaf's {np.dtype(dtype)} ({info.min}..{info.max})"
+            )
         return int(value)
     if np.issubdtype(dtype, np.floating):
         if isinstance(value, str):
@@ -115,6 +120,8 @@ def _coerce(name: str, dtype: np.dtype, value):
         value = float(value)
         if not math.isfinite(value):
             raise ValueError(f"grid {name}: must be finite, got {value}")
+        if abs(value) > float(np.finfo(dtype).max):
+            raise ValueError(f"grid {name}: {value} overflows the leaf's {np.dtype(dtype)} (it would be inf)")
         return value
     raise ValueError(f"grid {name}: leaves of dtype {dtype} cannot be swept")
 

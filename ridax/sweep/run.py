@@ -100,6 +100,10 @@ def sweep(
     config = generalised(config, {name.split(".", 1)[1] for name in grid if name.startswith("learner.")})
     if out is None:
         raise ValueError("out: a sweep directory is required")
+    if not isinstance(out, (str, os.PathLike)) or os.fspath(out) in ("", b""):
+        raise ValueError(f"out: expected a sweep directory path, got {out!r}")
+    for field, value in (("progress", progress), ("repair", repair), ("allow_version_change", allow_version_change)):
+        _validate.flag(field, value)
     out = Path(os.fspath(out))
     if out.exists() and not out.is_dir():
         raise StoreError(f"out: {out} exists and is not a directory")

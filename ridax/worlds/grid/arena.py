@@ -28,6 +28,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import importlib.resources
+import os
 from pathlib import Path
 
 import jax.numpy as jnp
@@ -59,6 +60,8 @@ class Arena:
 
     def __post_init__(self):
         _validate_rows(self.rows)
+        if not isinstance(self.name, str) or not self.name:
+            raise ValueError(f"arena name: expected a non-empty str, got {self.name!r}")
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -169,6 +172,8 @@ def from_ascii(text: str, name: str = "custom") -> Arena:
 
 def load(path_or_name: str | Path) -> Arena:
     """Load a map file, or a built-in arena by name (``thesis``) from ``envs/arenas``."""
+    if not isinstance(path_or_name, (str, os.PathLike)) or str(path_or_name) == "":
+        raise ValueError(f"arena: expected a map file path or a built-in arena's name, got {path_or_name!r}")
     path = Path(path_or_name)
     if path.suffix == "" and not path.exists():
         builtin = importlib.resources.files("ridax.envs") / "arenas" / f"{path_or_name}.txt"

@@ -255,11 +255,14 @@ class ArenaEnv(environment.Environment):
 
     def step(self, key, state: EnvState, action, params: EnvParams | None = None):
         """gymnax's step (auto-reset, ``truncated`` at the time limit). Raises ValueError for a
-        key that is not a PRNG key, params that are not :class:`EnvParams`, or an action that
-        is not an int32 [] move: its dtype and shape always, its value when it is concrete."""
+        key that is not a PRNG key, params that are not :class:`EnvParams`, a state that is not an
+        :class:`EnvState`, or an action that is not an int32 [] move: its dtype and shape always,
+        its value when it is concrete."""
         _check_key(key)
         self._check_params(params)
         _check_action(action)
+        if not isinstance(state, EnvState):
+            raise ValueError(f"state: expected the EnvState that reset or step returned, got {type(state).__name__}")
         return super().step(key, state, action, params)
 
     def _check_params(self, params) -> None:

@@ -37,6 +37,8 @@ from ridax.worlds.grid import arena as arena_lib, sensors
 REFLEX_ACTIONS = ("STAY", "FLASH")
 STAY = arena_lib.N_ACTIONS + REFLEX_ACTIONS.index("STAY")
 FLASH = arena_lib.N_ACTIONS + REFLEX_ACTIONS.index("FLASH")
+#: Actions a reflex may propose: the five moves, then STAY and FLASH (0 .. 6).
+N_REFLEX_ACTIONS = arena_lib.N_ACTIONS + len(REFLEX_ACTIONS)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -250,6 +252,14 @@ class GridWorld:
         )
         moved = Pose(row=row, col=col, heading=heading)
         return jax.tree.map(lambda old, new: jnp.where(still, old, new), pose, moved), blocked & ~still
+
+    @staticmethod
+    def valid_action(action, by_reflex):
+        """bool []: ``action`` is one this world takes: a move (0 .. 4) from the DA, or also STAY
+        and FLASH (5, 6) from a reflex (``by_reflex``, bool []). Anything else (a user's reflex
+        proposing 9, or -1) is not one: the engine does not take it (``invalid_action_at``)."""
+        action = jnp.asarray(action, jnp.int32)
+        return (action >= 0) & (action < jnp.where(by_reflex, N_REFLEX_ACTIONS, arena_lib.N_ACTIONS))
 
     def init_objects(self):
         """The moving objects' first state: a :class:`PredatorState`, or None without one."""
