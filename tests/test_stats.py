@@ -688,12 +688,16 @@ def test_mean_ci_refuses_an_axis_one_past_the_last():
     assert np.shape(S.mean_ci(x, axis=-2)[0]) == (3,)
 
 
-def test_the_bootstraps_default_to_2000_resamples_as_documented():
-    x = RNG.normal(size=30)
-    assert S.bootstrap_ci(x) == S.bootstrap_ci(x, reps=2000) != S.bootstrap_ci(x, reps=2001)
-    y = RNG.normal(size=20)
-    assert S.probability_of_improvement_ci(x, y) == S.probability_of_improvement_ci(x, y, reps=2000)
-    assert S.probability_of_improvement_ci(x, y) != S.probability_of_improvement_ci(x, y, reps=2001)
+def test_the_bootstraps_default_to_2000_resamples_as_documented(monkeypatch):
+    drawn = []
+    interval = S._percentile_interval
+    monkeypatch.setattr(
+        S, "_percentile_interval", lambda samples, c: drawn.append(len(samples)) or interval(samples, c)
+    )
+    x, y = RNG.normal(size=30), RNG.normal(size=20)
+    assert S.bootstrap_ci(x) == S.bootstrap_ci(x, reps=2000)
+    S.probability_of_improvement_ci(x, y)
+    assert drawn == [2000, 2000, 2000]
 
 
 def test_bca_resamples_a_two_point_sample():
