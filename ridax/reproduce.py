@@ -159,7 +159,7 @@ def _number(name, values, thesis, lower_is_better=True, observed=None, cap=None)
 def measures(results: dict, readings: Readings) -> dict:
     """Every thesis number (``numbers``) and qualitative claim (``claims``) from ``results``
     (:func:`run_vehicles`), over the seeds whose DAs stayed finite in every vehicle."""
-    keep = np.logical_and.reduce([np.asarray(r.finite) for r in results.values()])
+    keep = np.logical_and.reduce([np.asarray(r.healthy) for r in results.values()])
     res = {k: _take(r, keep) for k, r in results.items()}
     numbers, claims = [], []
 
