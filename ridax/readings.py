@@ -49,7 +49,7 @@ READINGS = {
         Reading(
             "headings",
             HEADING_CONVENTIONS,
-            "S-ccw",
+            "SE-ccw",
             ("task0", "task1", "task2", "task3", "task4"),
             "how the thesis's orientations 0..7 map onto the grid: the direction of orientation 0 and the sense of +1; "
             "it turns the quoted start poses (2,2,0), (3,2,7), (2,7,2), ...",
@@ -108,7 +108,7 @@ READINGS = {
         Reading(
             "task4_start",
             ("task1", "table-7-1", "random"),
-            "task1",
+            "random",
             ("task4",),
             "task 4's start (training and performance phases): task 1's (2,2,0), the map's start cell (on the "
             "thesis arena the light's cell, which no task-4 sensor sees under teacher_light=zeros or dark), "
@@ -128,7 +128,7 @@ READINGS = {
         Reading(
             "task3_start",
             ("thesis", "random"),
-            "thesis",
+            "random",
             ("task3",),
             "task 3's start: (3,2,7) as task 2's first leg, or a random free pose per seed",
             "7.6 gives no start for task 3",
@@ -155,7 +155,7 @@ READINGS = {
         Reading(
             "feature_rate",
             ("0.01", "0.03", "0.05"),
-            "0.05",
+            "0.03",
             ("task1", "task2", "task3", "task4"),
             "the RRNN's feature-detector learning rate alpha",
             'App. C: only "0 <= alpha <= 1"',

@@ -42,7 +42,14 @@ TEXT_DECIDES = {"teacher": "task2", "jog": "nudge", "reinforce": "own-move", "te
 #: collides on every remaining step. Only the deflect choices move every blocked apprentice on.
 RULED_OUT = {"blocked_da_move": ("stay", "turn", "turn-in-performance")}
 #: The defaults before this descent (README, "Readings"), scored beside it on both blocks.
-PREVIOUS = {"blocked_da_move": "stay", "teacher_light": "ring", "task4_start": "task1"}
+PREVIOUS = {
+    "headings": "S-ccw",
+    "blocked_da_move": "stay",
+    "teacher_light": "ring",
+    "task4_start": "task1",
+    "task3_start": "thesis",
+    "feature_rate": "0.05",
+}
 
 
 def main(argv=None) -> int:
