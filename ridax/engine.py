@@ -59,6 +59,17 @@ MAX_STEPS = 2**31 - 2
 DEFAULT_STEPS = 100
 
 
+def _same_da(a, b) -> bool:
+    """Whether two learner specs build the same DA state: the same type and the same static
+    fields. Their traced hyperparameters (``params()``) may differ: each pretraining phase runs
+    with its own (e.g. a DA trained on task 2 and then frozen, every rate 0, in task 3)."""
+    if type(a) is not type(b) or not dataclasses.is_dataclass(a):
+        return a == b
+    traced = {f.name for f in dataclasses.fields(a.params())} if dataclasses.is_dataclass(a.params()) else set()
+    static = [f.name for f in dataclasses.fields(a) if f.name not in traced]
+    return all(getattr(a, n) == getattr(b, n) for n in static)
+
+
 @dataclasses.dataclass(frozen=True)
 class VehicleConfig:
     """A vehicle in an arena: static, hashable, validated on construction.
@@ -186,7 +197,7 @@ class VehicleConfig:
             if not (isinstance(phase, tuple) and len(phase) == 2 and isinstance(phase[0], VehicleConfig)):
                 raise ValueError(f"pretrain[{i}]: expected a (VehicleConfig, steps) pair")
             _validate.integer(f"pretrain[{i}].steps", phase[1], lo=1)
-            if phase[0].learner != self.learner or phase[0].n_inputs != self.n_inputs:
+            if not _same_da(phase[0].learner, self.learner) or phase[0].n_inputs != self.n_inputs:
                 raise ValueError(
                     f"pretrain[{i}]: its DA ({phase[0].learner}, {phase[0].n_inputs} inputs) differs from "
                     "this vehicle's"

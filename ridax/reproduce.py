@@ -46,6 +46,7 @@ def vehicles(readings: Readings) -> dict:
         "task2-frozen": (tasks.task2(learner=tasks.frozen(tasks.task2(readings=r).learner), readings=r), legs, "full"),
         "task3": (tasks.task3(readings=r), TASK3_STEPS, "bins"),
         "task3-no-ri": (tasks.task3(ri=False, readings=r), TASK3_STEPS, "bins"),
+        "task3-frozen": (_frozen_after_pretraining(tasks.task3(readings=r)), TASK3_STEPS, "bins"),
         "task4-training": (tasks.task4_training(readings=r), tasks.TASK4_TRAINING_STEPS, "bins"),
         "task4": (tasks.task4(readings=r), tasks.TASK4_PERFORMANCE_STEPS, "bins"),
         "task4-untaught": (tasks.task4(taught=False, readings=r), tasks.TASK4_PERFORMANCE_STEPS, "bins"),
@@ -55,6 +56,11 @@ def vehicles(readings: Readings) -> dict:
 #: The tasks a task's vehicles are trained on first (task 3's DA pretrains on task 2, 7.6.2; task
 #: 4's instructor is trained on task 2, or task 1 under teacher=task1): their readings change it too.
 TRAINED_ON = {"task3": ("task2",), "task4": ("task1", "task2")}
+
+
+def _frozen_after_pretraining(config):
+    """``config`` whose DA learns in its pretraining phases and is frozen (``tasks.frozen``) in its own."""
+    return config.replace(learner=tasks.frozen(config.learner))
 
 
 def tasks_of(key: str) -> tuple[str, ...]:
@@ -261,8 +267,16 @@ def measures(results: dict, readings: Readings) -> dict:
     jogs3 = np.asarray(res["task3"].overrides_per_bin)[:, :, 1].astype(float)
     third3 = max(jogs3.shape[1] // 3, 1)
     dwindles = _fell(jogs3[:, :third3].mean(1), jogs3[:, -third3:].mean(1))
+    frozen3 = np.asarray(res["task3-frozen"].overrides_per_bin)[:, :, 1].astype(float)
+    learned = _fell(frozen3[:, -third3:].mean(1), jogs3[:, -third3:].mean(1))  # same seeds: paired
+    learned["test"] = "last third, learning vs frozen DA"
     claims.append(
-        _claim("fig. 7-14: the light-avoiding RI's activations dwindle", dwindles["p_value"] < ALPHA, dwindles)
+        _claim(
+            "fig. 7-14: the light-avoiding RI's activations dwindle as the DA learns (fewer in the last third "
+            "than in the first, and than a frozen DA's on the same seeds)",
+            dwindles["p_value"] < ALPHA and learned["p_value"] < ALPHA,
+            {"dwindle": dwindles, "below_frozen": learned},
+        )
     )
 
     training = res["task4-training"]

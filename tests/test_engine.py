@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import subprocess
@@ -320,7 +321,7 @@ def test_bad_devices_are_refused_before_compiling(task1_config, no_compiling, de
 
 def test_a_start_beside_a_legs_protocol_is_refused_not_dropped():
     config = ridax.tasks.task2()
-    assert config.start == ridax.tasks.TABLE_7_1_STARTS[0]
+    assert config.start == ridax.readings.Readings().pose(ridax.tasks.TABLE_7_1_STARTS[0])
     with pytest.raises(ValueError, match="start"):
         config.replace(start=(2, 2, 0))
     with pytest.raises(ValueError, match="start"):
@@ -376,3 +377,16 @@ def test_params_with_numpy_leaves_reuse_the_compiled_program():
     assert isinstance(jax.tree.leaves(params)[1], np.ndarray)
     ridax.run(config, seeds=3, steps=20, record="bins", params=params)
     assert compiled._cache_size() == before
+
+
+def test_a_pretraining_phase_may_differ_from_the_vehicle_only_in_its_traced_rates():
+    """Each phase runs with its own hyperparameters: a task-2 DA frozen in task 3 (the control of
+    fig. 7-14) is the pretrained DA, while a DA of another shape is still refused."""
+    config = ridax.tasks.task3(pretrain_steps=30)
+    frozen = config.replace(learner=ridax.tasks.frozen(config.learner))
+    assert frozen.pretrain[0][0].learner == config.learner and frozen.learner.feature_rate == 0.0
+    a = ridax.run(config, seeds=4, steps=5, record="full")
+    b = ridax.run(frozen, seeds=4, steps=5, record="full")
+    assert np.array_equal(np.asarray(a.winner)[:, 0], np.asarray(b.winner)[:, 0])  # the same pretrained DA acts first
+    with pytest.raises(ValueError, match="differs from this vehicle's"):
+        config.replace(learner=dataclasses.replace(config.learner, features=config.learner.features + 1))

@@ -90,12 +90,21 @@ def test_task3_rida_earns_positive_reinforcement_more_often_than_no_ri():
     assert stats.mannwhitneyu(positive[True], positive[False], alternative="greater").pvalue < 0.01
 
 
-def test_task3_light_ri_activations_dwindle():
-    """Fig. 7-14: the light-avoiding RI jogs less and less as the task-2 DA learns to avoid the light."""
-    result = ridax.run(tasks.task3(), seeds=128, steps=100, record="bins")
-    jogs = np.asarray(result.overrides_per_bin)[:, :, 1]
-    early, late = jogs[:, :3].sum(1), jogs[:, -3:].sum(1)
-    assert stats.wilcoxon(late, early, alternative="less").pvalue < 0.01
+def test_task3_light_ri_activations_dwindle_and_a_frozen_da_s_dwindle_as_much():
+    """Fig. 7-14: the light-avoiding RI jogs less and less "as the DA learns". Over 256 seeds its
+    jogs do fall from the first 30 steps to the last 30, but so do those of the same task-2 DA
+    frozen in task 3 (the control, every rate 0 after its pretraining), and the learning DA's last
+    30 steps are not below the frozen DA's: the fall is not learning's, and ``ridax reproduce``
+    states the claim as not reproduced."""
+    config = tasks.task3()
+    jogs = {
+        name: np.asarray(ridax.run(c, seeds=256, steps=100, record="bins").overrides_per_bin)[:, :, 1]
+        for name, c in (("learning", config), ("frozen", config.replace(learner=tasks.frozen(config.learner))))
+    }
+    for name, j in jogs.items():
+        assert stats.wilcoxon(j[:, -3:].sum(1), j[:, :3].sum(1), alternative="less").pvalue < 0.01, name
+    late = {name: j[:, -3:].sum(1) for name, j in jogs.items()}
+    assert stats.wilcoxon(late["learning"], late["frozen"], alternative="less").pvalue > 0.05
 
 
 def test_steps_to_light_is_the_cap_where_the_light_was_not_found(task2_results):

@@ -59,7 +59,7 @@ def test_six_conventions_face_every_thesis_start_toward_a_free_cell():
 
 
 def test_the_heading_convention_turns_the_quoted_starts():
-    readings = R.Readings(headings="N-cw")
+    readings = R.Readings(headings="N-cw", task3_start="thesis")
     assert tasks.task2(readings=readings).protocol.starts == tuple(readings.pose(s) for s in tasks.TABLE_7_1_STARTS)
     assert tasks.task1(readings=readings).start == (2, 2, 2)  # orientation 0 faces north
     assert tasks.task3(readings=readings).start == (3, 2, 1)

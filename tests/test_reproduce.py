@@ -73,6 +73,7 @@ def test_the_sensitivity_row_reruns_only_what_the_reading_changes(report):
         "task2-frozen",
         "task3",
         "task3-no-ri",
+        "task3-frozen",
         "task4-training",
         "task4",
         "task4-untaught",
