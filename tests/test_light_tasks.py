@@ -60,7 +60,7 @@ def test_learning_lowers_the_light_ris_jog_share_and_a_frozen_da_does_not():
     frozen twin, does not pass (the control)."""
     learner = tasks.task2().learner
     p, learning, frozen = _jogs_less_than_a_frozen_da(learner)
-    assert p < 0.05 and learning < frozen  # 0.0074 at 64 seeds under the defaults
+    assert p < 0.05 and learning < frozen  # 0.004 at 64 seeds under the defaults (0.40 vs 0.58)
     p_control, _, _ = _jogs_less_than_a_frozen_da(tasks.frozen(learner))
     assert p_control > 0.1
 
