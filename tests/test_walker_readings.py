@@ -154,7 +154,7 @@ def test_erratic_turns_in_the_vehicle_go_on_during_an_override(commands):
     the two are the same commands."""
     lapsing = drivers.profile(speed=0.4, lapse_rate=1e3, lapse_steer=0.2, lapse_time=100.0)
     items = [(5, lapsing, 4), (6, lapsing, 4)]
-    driver, _ = commands(items)
+    driver, _ = commands(items, erratic="driver")
     vehicle, n = commands(items, erratic="vehicle")
     over = _override_steps(4)
     assert (n == over.sum()).all()
@@ -364,13 +364,13 @@ def test_the_trial_json_records_its_readings(tmp_path, monkeypatch, capsys):
     assert cli.main([*base, "--out", str(tmp_path / "today")]) == 0
     today = json.loads((tmp_path / "today" / "walker_trials.json").read_text())["readings"]
     assert today == {
-        "short_sustain_s": 0.5,
+        "short_sustain_s": 0.15,
         "long_sustain_s": 1.5,
         "backup": 1.0,
         "whisker_reach_m": 0.003,
         "feet_collide": False,
         "driver_during_override": "steer",
-        "erratic": "driver",
+        "erratic": "vehicle",
         "start_back_m": 0.0,
         "start_noise": 0.02,
     }

@@ -49,8 +49,9 @@ def add_parser(sub) -> None:
     trial.add_argument("--max-time", default="90", help="seconds a trial may last (default 90)")
     trial.add_argument(
         "--short-sustain",
-        default="0.5",
-        help='seconds strategies 2 and 4 hold after the last touch (default 0.5). The RI should "break contact '
+        default="0.15",
+        help="seconds strategies 2 and 4 hold after the last touch (default 0.15, the walker objective's "
+        'choice). The RI should "break contact '
         "... and veer the vehicle to one side\" for \"a brief 'sustain' period governed by the RC constant of the "
         'circuit (< 1 sec)" (5.3.4); "A short sustain period tends to be quite helpful" (5.3.6). The walker '
         "turns at about 2.7 rad/s (the other train forward at full; half that when it stands), so 0.5 s veers it "
@@ -91,9 +92,10 @@ def add_parser(sub) -> None:
     trial.add_argument(
         "--erratic",
         choices=ERRATIC,
-        default="driver",
-        help="where the erratic turns (a driver profile's lapses) act: driver (default: in its steering) or "
-        'vehicle (added to the executed command, after the RIs, so also during an override). "Most collisions '
+        default=None,
+        help="where the erratic turns (a driver profile's lapses) act: driver (in its steering) or "
+        "vehicle (the default for profile drivers: added to the executed command, after the RIs, so also during "
+        'an override). "Most collisions '
         "were caused by 'unexpected' turns of the vehicle as it walked erratically\" (5.3.5.1)",
     )
     trial.add_argument(

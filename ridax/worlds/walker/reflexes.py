@@ -39,12 +39,13 @@ from ridax.core.types import Proposal
 
 WIRINGS = ("none", "shunted", "cross")
 #: The thesis's five strategies (Tables 5-1..5-5): wiring and sustain (s). "Short" is < 1 s
-#: in the text (an RC constant); 0.5 s is our reading. "Long" is "about 1.5 seconds".
+#: in the text (an RC constant); 0.15 s is the walker objective's choice on calibration seeds
+#: (``scripts/choose_walker_readings.py``; 0.5 s before). "Long" is "about 1.5 seconds".
 STRATEGIES = {
     1: ("none", 0.0),
-    2: ("shunted", 0.5),
+    2: ("shunted", 0.15),
     3: ("shunted", 1.5),
-    4: ("cross", 0.5),
+    4: ("cross", 0.15),
     5: ("cross", 1.5),
 }
 
@@ -67,9 +68,10 @@ class Readings:
     governed by the RC constant of the circuit (< 1 sec)", 5.3.4; strategy 3's "about 1.5
     seconds"), reversing one train. The walker turns in place at about :data:`TURN_RATE` (2.7
     rad/s) when the other train walks forward at full, half that when it stands, so a 0.5 s
-    sustain (``short``, the default) veers it some 40-80 degrees past the touch, 0.15 s some
+    sustain veers it some 40-80 degrees past the touch, 0.15 s (``short``, the default) some
     12-23 degrees, and 1.5 s (``long``) 115-230 degrees. The thesis's conclusion: "A short
-    sustain period tends to be quite helpful" (5.3.6); 0.5 s is our reading of "< 1 sec".
+    sustain period tends to be quite helpful" (5.3.6); 0.15 s, the walker objective's choice
+    among 0.15, 0.3 and 0.5, is our reading of "< 1 sec".
     """
 
     short: float = STRATEGIES[2][1]
@@ -109,7 +111,7 @@ class WhiskerReflex:
     """The collision-avoidance RI of 5.3.4. ``dt``: seconds per control step (the env's)."""
 
     wiring: str = "cross"
-    sustain: float = 0.5
+    sustain: float = STRATEGIES[4][1]
     dt: float = 0.02
     backup: float = 1.0
     reinforcement: float = -1.0
@@ -128,7 +130,7 @@ class WhiskerReflex:
     @classmethod
     def strategy(cls, number: int, readings: Readings | None = None, **kwargs) -> WhiskerReflex:
         """The RI of the thesis's strategy ``number`` (1-5; see :data:`STRATEGIES`), under
-        ``readings`` (default :class:`Readings`: 0.5 s / 1.5 s, full-power backup)."""
+        ``readings`` (default :class:`Readings`: 0.15 s / 1.5 s, full-power backup)."""
         readings = readings or Readings()
         wiring, _ = STRATEGIES[check_strategy(number)]
         return cls(wiring=wiring, sustain=readings.sustain(number), backup=readings.backup, **kwargs)

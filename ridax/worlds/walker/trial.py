@@ -128,10 +128,11 @@ class TrialSpec:
       ``"hold"`` holds the command it gave the step before the override, ``"release"`` lets go
       (0, 0): "Most drivers learned quickly that they could stop the vehicle by releasing the
       controls" (5.3.5.3).
-    - ``erratic``: where the lapses (the erratic turns) act: ``"driver"`` (the default) in the
-      driver's steering, ``"vehicle"`` added to the executed command after the RIs, so they act
-      during an override too: "Most collisions were caused by "unexpected" turns of the vehicle
-      as it walked erratically" (5.3.5.1).
+    - ``erratic``: where the lapses (the erratic turns) act: ``"driver"`` in the driver's
+      steering, ``"vehicle"`` (the default for a profile driver, the walker objective's choice)
+      added to the executed command after the RIs, so they act during an override too: "Most
+      collisions were caused by "unexpected" turns of the vehicle as it walked erratically"
+      (5.3.5.1). None picks the default: "vehicle", or "driver" for the RIDA driver.
 
     Both apply to the profile drivers (``driver="profile"``); the RIDA driver takes the defaults
     only (its DA has no lapses, and the core already masks its proposals)."""
@@ -142,7 +143,7 @@ class TrialSpec:
     driver: str = "profile"  # "profile": a simulated person (drivers.py); "rida": an RRNN DA under the RIs
     learner: RRNN = RRNN()
     driver_during_override: str = "steer"  # one of drivers.DURING_OVERRIDE
-    erratic: str = "driver"  # one of drivers.ERRATIC
+    erratic: str | None = None  # one of drivers.ERRATIC; None: "vehicle" for a profile driver, "driver" for RIDA
 
     def __post_init__(self):
         if isinstance(self.max_time, bool) or not isinstance(self.max_time, (int, float)):
@@ -160,6 +161,8 @@ class TrialSpec:
                 f"driver_during_override: {self.driver_during_override!r}; expected one of "
                 f"{', '.join(drivers.DURING_OVERRIDE)}"
             )
+        if self.erratic is None:  # the lapses are a profile driver's; the RIDA driver has none
+            object.__setattr__(self, "erratic", "driver" if self.driver == "rida" else "vehicle")
         if self.erratic not in drivers.ERRATIC:
             raise ValueError(f"erratic: {self.erratic!r}; expected one of {', '.join(drivers.ERRATIC)}")
         if self.driver == "rida" and self.driver_during_override != "steer":
