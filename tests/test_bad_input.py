@@ -83,8 +83,11 @@ def test_a_maps_s_is_the_start(tmp_path, capsys):
     from ridax.readings import Readings
 
     heading = Readings().pose((0, 0, 0))[2]  # the thesis's orientation 0, by the heading convention
-    for name in ("task0", "task1", "task4"):  # a map without a light: task 4's instructor learns task 1
-        assert tasks.task(name).config(arena=arena, readings=Readings(teacher="task1")).start == (2, 4, heading), name
+    # a map without a light: task 4's instructor learns task 1; it starts on S under task4_start=task1
+    readings = Readings(teacher="task1", task4_start="task1")
+    for name in ("task0", "task1", "task4"):
+        assert tasks.task(name).config(arena=arena, readings=readings).start == (2, 4, heading), name
+    assert tasks.task("task4").config(arena=arena, readings=Readings(teacher="task1")).start is None  # random
     with pytest.raises(ValueError, match="needs a light"):
         tasks.task4(arena=arena)
     assert tasks.get("task1").start == (2, 2, heading)  # the thesis's map has no S: the thesis's start

@@ -222,9 +222,12 @@ def test_the_collision_ri_protects_under_the_wrapper_as_in_the_engine(policy, le
     wrapped = _wrapped_collisions(policy)
     config = ridax.tasks.task0() if learner is None else ridax.tasks.task0().replace(learner=learner)
     engine = np.asarray(ridax.run(config, seeds=N_PARITY, steps=100).collisions).sum(axis=1)
-    assert sps.ttest_ind(wrapped, engine, equal_var=False).pvalue > 0.01, (wrapped.mean(), engine.mean())
-    assert sps.mannwhitneyu(wrapped, engine).pvalue > 0.01
-    assert abs(wrapped.mean() - engine.mean()) < 1.5  # per 100 steps; about 22-24 here
+    if np.ptp(wrapped) == 0 and np.ptp(engine) == 0:  # a deterministic forward DA from the fixed start
+        assert wrapped[0] == engine[0], (wrapped[0], engine[0])  # the same count, every seed (31 here)
+    else:
+        assert sps.ttest_ind(wrapped, engine, equal_var=False).pvalue > 0.01, (wrapped.mean(), engine.mean())
+        assert sps.mannwhitneyu(wrapped, engine).pvalue > 0.01
+    assert abs(wrapped.mean() - engine.mean()) < 1.5  # per 100 steps
     if learner is not None:
         bare = _wrapped_collisions(policy, reflexes=())
         assert wrapped.mean() < 0.7 * bare.mean()
