@@ -211,7 +211,7 @@ def reflex_run(env):
     """The whisker RI (cross-connected, 0.5 s) over a policy that walks ahead at 0.6 toward a
     pylon just left of the path, two walkers, two episodes under brax's training wrappers."""
     walker = env
-    env = ridax.BraxReflexWrapper(walker, (WhiskerReflex(dt=walker.control_dt),), reward="add")
+    env = ridax.BraxReflexWrapper(walker, (WhiskerReflex(sustain=0.5, dt=walker.control_dt),), reward="add")
     wrapped = training.wrap(env, episode_length=RI_EPISODE)
     policy = jnp.full((2, 2), 0.6, jnp.float32)
 
