@@ -752,7 +752,7 @@ def test_seeds_for_power_is_unreachable_once_the_count_passes_2_to_the_62():
     z = scipy.stats.norm.ppf(0.975) + scipy.stats.norm.ppf(0.8)
     d = z / math.sqrt(2.0**62.5 / 2.0)  # the normal approximation gives 2**62.5 seeds
     assert S.seeds_for_power(d) == S.SEEDS_UNREACHABLE
-    assert S.seeds_for_power(d * 2**6) < S.SEEDS_UNREACHABLE
+    assert S.seeds_for_power(0.5) == 64  # a count well inside the guard is searched for
 
 
 @pytest.mark.parametrize("d", [8.0, 10.0, 30.0])
