@@ -30,7 +30,7 @@ import numpy as np
 from jax.extend import core as jex_core
 
 import ridax
-from ridax.engine import make_vehicle
+from ridax.runner.engine import make_vehicle
 
 
 def state_template(config):

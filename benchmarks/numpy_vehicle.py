@@ -23,9 +23,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ridax import arena as arena_lib, rng, sensors
+from ridax import arena as arena_lib, sensors
+from ridax.runner import rng
 from ridax.learners.rrnn import RRNN
-from ridax.reflexes import CollisionReflex
+from ridax.worlds.grid.reflexes import CollisionReflex
 
 _U32 = np.uint32
 _F32 = np.float32

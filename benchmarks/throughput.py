@@ -112,7 +112,7 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 import ridax  # noqa: E402
-from ridax.devices import shard_seeds  # noqa: E402
+from ridax.runner.devices import shard_seeds  # noqa: E402
 
 sys.path.insert(0, str(HERE))
 import ceiling  # noqa: E402

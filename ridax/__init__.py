@@ -8,52 +8,45 @@ Every public name is imported on first use (PEP 562), so ``import ridax.stats`` 
 from __future__ import annotations
 
 import importlib
-import importlib.util
 import sys
 
 from ridax._version import __version__  # noqa: F401
 
-#: Submodules reached as ``ridax.NAME`` (``arena`` and ``sensors`` are the grid world's).
+#: Submodules reached as ``ridax.NAME``: the layers (``core``, ``learners``, ``worlds``, ``runner``,
+#: ``experiments``, ``io``, ``views``, ``wrappers``, ``cli``) and, by their short names, the
+#: modules a user reaches most (``ridax.tasks``, ``ridax.engine``, ``ridax.sweep``, ...).
 _MODULES = {
-    "arena": "ridax.worlds.grid.arena",
-    "sensors": "ridax.worlds.grid.sensors",
     **{
         name: f"ridax.{name}"
-        for name in (
-            "checkpoint",
-            "compare",
-            "core",
-            "devices",
-            "emma",
-            "engine",
-            "faults",
-            "learners",
-            "playback",
-            "plots",
-            "protocols",
-            "readings",
-            "reflexes",
-            "stats",
-            "sweep",
-            "tasks",
-            "worlds",
-            "wrappers",
-        )
+        for name in ("cli", "core", "experiments", "io", "learners", "runner", "views", "worlds", "wrappers")
     },
+    "arena": "ridax.worlds.grid.arena",
+    "sensors": "ridax.worlds.grid.sensors",
+    "reflexes": "ridax.worlds.grid.reflexes",
+    **{
+        name: f"ridax.runner.{name}"
+        for name in ("analysis", "devices", "engine", "faults", "params", "protocols", "rng")
+    },
+    **{
+        name: f"ridax.experiments.{name}"
+        for name in ("compare", "emma", "readings", "reports", "reproduce", "stats", "sweep", "tasks")
+    },
+    **{name: f"ridax.io.{name}" for name in ("checkpoint", "store", "telemetry")},
+    **{name: f"ridax.views.{name}" for name in ("playback", "plots")},
 }
 #: Names reached as ``ridax.NAME``, and the module each comes from.
 _NAMES = {
-    "Params": "ridax.engine",
-    "Result": "ridax.engine",
-    "VehicleConfig": "ridax.engine",
-    "jit": "ridax.engine",
-    "make_run": "ridax.engine",
-    "run": "ridax.engine",
-    "compare_variants": "ridax.compare",
-    "ArenaEnv": "ridax.worlds.grid.env",
-    "make": "ridax.worlds.grid.env",
-    "ReflexWrapper": "ridax.wrappers",
-    "BraxReflexWrapper": "ridax.brax_wrappers",
+    "Params": "ridax.runner.engine",
+    "Result": "ridax.runner.engine",
+    "VehicleConfig": "ridax.runner.engine",
+    "jit": "ridax.runner.engine",
+    "make_run": "ridax.runner.engine",
+    "run": "ridax.runner.engine",
+    "compare_variants": "ridax.experiments.compare",
+    "ArenaEnv": "ridax.wrappers.arena_env",
+    "make": "ridax.wrappers.arena_env",
+    "ReflexWrapper": "ridax.wrappers.reflex",
+    "BraxReflexWrapper": "ridax.wrappers.brax_reflex",
 }
 
 __all__ = sorted([*_MODULES, *_NAMES])
@@ -64,8 +57,6 @@ def __getattr__(name: str):
         value = importlib.import_module(_MODULES[name])
     elif name in _NAMES:
         value = getattr(importlib.import_module(_NAMES[name]), name)
-    elif not name.startswith("_") and importlib.util.find_spec(f"ridax.{name}") is not None:
-        value = importlib.import_module(f"ridax.{name}")  # any other submodule: ridax.telemetry, ...
     else:
         raise AttributeError(f"module 'ridax' has no attribute {name!r}")
     globals()[name] = value
@@ -79,4 +70,4 @@ def __dir__():
 # gymnax.make("Arena-thesis") finds ridax's ids once both are imported: now, if gymnax is, else
 # when ridax.ArenaEnv or ridax.make is first used.
 if "gymnax" in sys.modules:
-    importlib.import_module("ridax.worlds.grid.env")
+    importlib.import_module("ridax.wrappers.arena_env")

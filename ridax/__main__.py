@@ -1,5 +1,5 @@
 import sys
 
-from ridax.cli import main
+from ridax.cli.app import main
 
 sys.exit(main())

@@ -23,8 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ridax import reproduce
-from ridax.readings import READINGS, Readings
+from ridax.experiments import reproduce
+from ridax.experiments.readings import READINGS, Readings
 
 #: Readings the thesis's main text decides, held at its choice: 7.7.1 "the DA created in Test 2
 #: Trial 1" (teacher); 7.5.2 "if the DA persists in attempting to move away from the light it can

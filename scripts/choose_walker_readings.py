@@ -30,12 +30,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ridax import reproduce
-from ridax.worlds.walker import experiment
+from ridax.experiments import reproduce
+from ridax.experiments import walker as experiment
 from ridax.worlds.walker.course import Course
 from ridax.worlds.walker.env import WalkerEnv
 from ridax.worlds.walker.reflexes import Readings
-from ridax.worlds.walker.trial import TrialSpec
+from ridax.runner.walker_trial import TrialSpec
 
 #: Each reading's choices, in the order the descent visits them. ``short``: strategies 2 and 4's
 #: sustain (s), "< 1 sec" (5.3.4); ``whisker_reach``: metres the whisker tips stand beyond the

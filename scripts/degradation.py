@@ -31,9 +31,10 @@ from pathlib import Path
 import numpy as np
 
 import ridax
-from ridax import stats, tasks
-from ridax.faults import parse_fault
-from ridax.stats import format_ci
+from ridax.experiments import stats
+from ridax.experiments import tasks
+from ridax.runner.faults import parse_fault
+from ridax.experiments.stats import format_ci
 
 #: The faults, as ``ridax.faults.parse_fault`` text without the step (None: no fault).
 FAULTS = (

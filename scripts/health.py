@@ -31,7 +31,7 @@ from pathlib import Path
 
 
 import ridax
-from ridax import tasks
+from ridax.experiments import tasks
 from ridax.learners import RRNN
 
 DEFAULT_TASKS = ("task1", "task1-no-ri", "task2", "task2-no-ri", "task3", "task3-no-ri", "task4", "task4-training")

@@ -41,9 +41,10 @@ import jax.numpy as jnp
 import numpy as np
 
 import ridax
-from ridax import stats, tasks
+from ridax.experiments import stats
+from ridax.experiments import tasks
 from ridax.learners import LEARNERS
-from ridax.sweep import grid_points, set_param
+from ridax.experiments.sweep import grid_points, set_param
 
 DAS = ("perceptron", "mlp", "arp", "rrnn")
 #: 3 x 3 per DA, each holding the DA's defaults.

@@ -1,6 +1,6 @@
 """Mutation testing: plant one small bug at a time in a module and see whether its tests notice.
 
-    python scripts/mutation.py --module ridax/stats.py --tests tests/test_stats.py --jobs 2
+    python scripts/mutation.py --module ridax/experiments/stats.py --tests tests/test_stats.py --jobs 2
 
 Each mutant changes one operator or constant of ``--module``: ``<`` <-> ``<=``, ``>`` <-> ``>=``,
 ``==`` <-> ``!=``, ``+`` <-> ``-``, ``*`` <-> ``/``, ``and`` <-> ``or``, an integer constant
@@ -96,7 +96,8 @@ def mutant_source(source: str, target: int) -> str:
 
 
 def importing_tests(module: Path) -> list[str]:
-    """The test files that import ``module`` (``ridax/stats.py`` -> ``ridax.stats`` or ``from ridax import stats``)."""
+    """The test files that import ``module`` (``ridax/experiments/stats.py``: ``ridax.experiments.stats``
+    or ``from ridax.experiments import stats``)."""
     dotted = ".".join(module.with_suffix("").parts)
     parent, _, name = dotted.rpartition(".")
     pattern = re.compile(rf"(\b{re.escape(dotted)}\b|from {re.escape(parent)} import [^\n]*\b{re.escape(name)}\b)")
@@ -117,7 +118,7 @@ def run_tests(package_root: Path, tests: list[str], timeout: float) -> str:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--module", required=True, help="a file of the package, e.g. ridax/stats.py")
+    parser.add_argument("--module", required=True, help="a file of the package, e.g. ridax/experiments/stats.py")
     parser.add_argument("--tests", nargs="*", default=None, help="test files (default: those importing the module)")
     parser.add_argument("--max", type=int, default=0, help="at most this many mutants, spread evenly (0: all)")
     parser.add_argument("--jobs", type=int, default=2)

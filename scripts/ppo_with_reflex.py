@@ -87,9 +87,9 @@ from flax.training.train_state import TrainState
 from gymnax.wrappers.purerl import FlattenObservationWrapper, LogWrapper
 
 import ridax
-from ridax import stats
+from ridax.experiments import stats
 from ridax.core import Proposal
-from ridax.reflexes import CollisionReflex, from_function
+from ridax.worlds.grid.reflexes import CollisionReflex, from_function
 
 #: PureJaxRL's CartPole settings (``purejaxrl/ppo.py``) plus this script's own.
 DEFAULTS = {
@@ -636,7 +636,7 @@ def plot(
     from matplotlib.figure import Figure
     from matplotlib.ticker import FuncFormatter
 
-    from ridax._io import atomic_write
+    from ridax.io.files import atomic_write
 
     spec, words, bin_steps = spec_of(c), _texts(c), c["BIN_STEPS"]
     fig = Figure(figsize=(15.0, 4.4), dpi=110)
@@ -802,7 +802,7 @@ def _fmt(d: dict, digits: int = 2) -> str:
 
 
 def summary(res: dict) -> str:
-    from ridax.compare import format_table
+    from ridax.experiments.compare import format_table
 
     spec = spec_of(res["config"])
     failure = spec.failure
@@ -927,9 +927,9 @@ def main(argv=None) -> int:
     text_summary = summary(res)
     print(text_summary)
     out.mkdir(parents=True, exist_ok=True)
-    from ridax._io import atomic_write
+    from ridax.io.files import atomic_write
 
-    from ridax.compare import _strict  # non-finite floats as null: strict JSON
+    from ridax.experiments.compare import _strict  # non-finite floats as null: strict JSON
 
     stem = spec.out
     text = json.dumps(_strict(json.loads(json.dumps(res, default=_np_default))), indent=1, allow_nan=False) + "\n"

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 import ridax
-from ridax.stats import mean_ci
+from ridax.experiments.stats import mean_ci
 
 
 def floats(text):

@@ -12,8 +12,10 @@ from pathlib import Path
 import numpy as np
 
 import ridax
-from ridax import playback, stats, tasks
-from ridax.plots import plot_learning_curves
+from ridax.views import playback
+from ridax.experiments import stats
+from ridax.experiments import tasks
+from ridax.views.plots import plot_learning_curves
 
 
 def main():

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 import ridax
-from ridax import compare
+from ridax.experiments import compare
 
 VARIANTS = {"RIDA": "task1", "no-RI": "task1-no-ri"}
 

@@ -19,8 +19,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ridax import _io, arena as arena_lib, engine, reports
-from ridax.reflexes import AVOID_REINFORCEMENTS, JOGS
+from ridax import arena as arena_lib
+from ridax.io import files as _io
+from ridax.runner import engine
+from ridax.experiments import reports
+from ridax.worlds.grid.reflexes import AVOID_REINFORCEMENTS, JOGS
 
 STARTS = {"(3,2,7)": (3, 2, 7), "random": None}
 

@@ -22,12 +22,12 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ridax import engine
-from ridax.stats import format_ci, mean_summary
+from ridax.runner import engine
+from ridax.experiments.stats import format_ci, mean_summary
 from ridax.worlds.walker import drivers
 from ridax.worlds.walker.env import WalkerEnv
-from ridax.worlds.walker.experiment import run_batches
-from ridax.worlds.walker.trial import TrialSpec, default_params, make_trial
+from ridax.experiments.walker import run_batches
+from ridax.runner.walker_trial import TrialSpec, default_params, make_trial
 
 READINGS = [
     ("shunted", 0.25, 1.0),

@@ -52,7 +52,7 @@ def task1_bins(task1_config):
 @pytest.fixture
 def no_compiling(monkeypatch):
     """Fail loudly if run() gets as far as building the compiled function."""
-    from ridax import engine
+    from ridax.runner import engine
 
     def refuse(*args, **kwargs):
         raise AssertionError("make_run was reached: validation did not come first")

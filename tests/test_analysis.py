@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import ridax
-from ridax import tasks
+from ridax.experiments import tasks
 
 SEEDS, STEPS = 6, 30
 GRID = {"learner.action_rate": [0.3, 0.5], "collision.sustain": [1, 2]}
@@ -92,7 +92,7 @@ def test_without_pandas_or_xarray_the_error_names_the_extra(swept, monkeypatch, 
 
 
 def test_bad_arrays_are_refused_naming_them():
-    from ridax import analysis
+    from ridax.runner import analysis
 
     with pytest.raises(ValueError, match=r"arrays\['collisions_per_bin'\]: expected \[grid=1, seed=2, bin\]"):
         analysis.to_dataframe({"collisions_per_bin": np.zeros((1, 3, 4))}, [0, 1], [{}], ["DA"])

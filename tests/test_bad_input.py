@@ -10,7 +10,9 @@ import jax.numpy as jnp
 import pytest
 
 import ridax
-from ridax import cli, core, learners, tasks
+from ridax import core, learners
+from ridax.cli import app as cli
+from ridax.experiments import tasks
 
 
 @pytest.mark.parametrize("start", [(2.7, 2, 0), (True, 2, 0), ("2", 2, 0), (2, 2), (2, 2, 0, 1)])
@@ -80,7 +82,7 @@ def test_a_maps_s_is_the_start(tmp_path, capsys):
     path = tmp_path / "s.txt"
     path.write_text("#######\n#.....#\n#...S.#\n#.....#\n#######\n")
     arena = arena_lib.load(str(path))
-    from ridax.readings import Readings
+    from ridax.experiments.readings import Readings
 
     heading = Readings().pose((0, 0, 0))[2]  # the thesis's orientation 0, by the heading convention
     # a map without a light: task 4's instructor learns task 1; it starts on S under task4_start=task1
@@ -114,7 +116,7 @@ def test_a_map_that_is_not_utf8_is_refused_naming_the_file(tmp_path, capsys):
 
 @pytest.mark.parametrize(("name", "value"), [("learner.action_rate", -5.0), ("collision.sustain", -3)])
 def test_traced_params_given_to_run_get_the_sweeps_range_checks(name, value):
-    from ridax.sweep.grid import set_param
+    from ridax.runner.params import set_param
 
     config = tasks.get("task1")
     params = set_param(config, config.params(), name, value)
@@ -153,7 +155,7 @@ def test_an_out_that_cannot_be_a_directory_is_one_line_before_computing(argv, tm
 def test_ctrl_c_a_full_disk_and_out_of_memory_are_one_line_and_leave_nothing(tmp_path, capsys, monkeypatch):
     import errno
 
-    import ridax.plots
+    import ridax.views.plots
 
     out = tmp_path / "out"
     argv = ["run", "task0", "--seeds", "2", "--steps", "10", "--no-progress", "--out", str(out)]
@@ -194,7 +196,7 @@ def test_out_holding_another_tasks_outputs_is_refused_and_the_same_task_rewrites
 
 def test_replacing_the_arena_moves_the_start_to_the_new_maps_S():
     """task1().replace(arena=...) starts on the new map's S, as task1(arena=...) does."""
-    from ridax.readings import Readings
+    from ridax.experiments.readings import Readings
 
     heading = Readings().pose((0, 0, 0))[2]
     my_map = ridax.arena.from_ascii("#.....\n..S...\n......\n......\n")
@@ -313,7 +315,7 @@ def test_an_out_holding_a_corrupt_summary_is_refused_naming_it(tmp_path, capsys,
 
 @pytest.mark.parametrize("where", ["/proc/da.npz", "under-a-file"])
 def test_save_da_and_checkpoint_save_are_tried_before_computing(tmp_path, capsys, no_compiling, where):
-    from ridax import checkpoint
+    from ridax.io import checkpoint
 
     path = "/proc/da.npz" if where.startswith("/") else str(_file(tmp_path) / "da.npz")
     code = cli.main(["run", "task1", "--seeds", "2", "--steps", "5", "--save-da", path])
@@ -324,7 +326,7 @@ def test_save_da_and_checkpoint_save_are_tried_before_computing(tmp_path, capsys
 
 
 def test_a_checkpoint_of_a_text_leaf_is_refused_naming_the_leaf(tmp_path):
-    from ridax import checkpoint
+    from ridax.io import checkpoint
 
     with pytest.raises(checkpoint.CheckpointError, match=r"tree leaf \['name'\]: a str of dtype <U3"):
         checkpoint.save(tmp_path / "c.npz", {"name": "rrn", "w": jnp.zeros(2)}, {})
@@ -489,7 +491,7 @@ def test_invalid_action_at_is_the_first_step_an_out_of_range_action_won(at_step_
 
 
 def test_the_reports_health_lines_name_out_of_range_actions(at_step_runs):
-    from ridax import reports
+    from ridax.experiments import reports
 
     good = at_step_runs[2]
     some = good.replace(invalid_action_at=jnp.asarray([-1, 4, -1, -1], jnp.int32))
@@ -523,7 +525,7 @@ def _sweep(tmp_path, **kwargs):
 
 
 def _params_with(name, value):
-    from ridax.sweep.grid import set_param
+    from ridax.runner.params import set_param
 
     return set_param(_T1(), _T1().params(), name, value)
 

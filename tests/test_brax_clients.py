@@ -29,7 +29,7 @@ from brax.training.agents.sac import networks as sac_networks
 from brax.training.agents.sac import train as sac
 
 import ridax
-from ridax import brax_compat
+from ridax import _brax_compat as brax_compat
 from ridax.worlds.walker import Course, WalkerEnv
 from ridax.worlds.walker.env import METRICS, N_OBS
 from ridax.worlds.walker.reflexes import WhiskerReflex

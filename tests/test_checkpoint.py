@@ -16,8 +16,8 @@ from flax import struct
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ridax import checkpoint
-from ridax.checkpoint import CheckpointError
+from ridax.io import checkpoint
+from ridax.io.checkpoint import CheckpointError
 
 SEEDS = 4
 
@@ -86,7 +86,7 @@ def test_round_trip_bitwise(saved):
 
 def test_a_checkpoint_records_the_ridax_version_that_wrote_it(saved):
     import ridax
-    from ridax._io import NpzReader
+    from ridax.io.files import NpzReader
 
     with NpzReader(saved[0], checkpoint.CheckpointError, checkpoint.FORMAT, (checkpoint.VERSION,)) as r:
         assert r.header["ridax"] == ridax.__version__

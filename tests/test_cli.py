@@ -8,8 +8,8 @@ import sys
 import numpy as np
 import pytest
 
-from ridax import cli
-from ridax.cli import main
+from ridax.cli import app as cli
+from ridax.cli.app import main
 
 ARGS = ["run", "task1", "--seeds", "3", "--steps", "30"]
 
@@ -266,7 +266,7 @@ class Block(importlib.abc.MetaPathFinder):
             raise ImportError(f"blocked: {name}")
 
 sys.meta_path.insert(0, Block())
-import ridax.stats
+import ridax.experiments.stats
 from ridax import cli
 try:
     code = cli.main(sys.argv[1:])

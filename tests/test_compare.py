@@ -16,11 +16,12 @@ import scipy.stats
 from PIL import Image
 
 import ridax
-from ridax import compare, stats
+from ridax.experiments import compare
+from ridax.experiments import stats
 from ridax._version import versions
-from ridax.cli import main
-from ridax.compare import MEASURES, compare_variants, format_table, variants_from_run, variants_from_sweeps
-from ridax.store import SweepStore
+from ridax.cli.app import main
+from ridax.experiments.compare import MEASURES, compare_variants, format_table, variants_from_run, variants_from_sweeps
+from ridax.io.store import SweepStore
 
 REPS = 200
 FILES = {"report.md", "results.csv", "results.json", "learning_curves.png", "score_distributions.png", "intervals.png"}
@@ -271,7 +272,7 @@ def test_variants_from_run_rejects(names, seeds, match):
 def sweeps(tmp_path_factory):
     """Real sweeps (ridax.sweep): task0 x collision.sustain in {1, 2}, 16 seeds in chunks of 6
     (the last one padded), 30 steps; and a one-point sweep."""
-    from ridax.sweep import sweep
+    from ridax.experiments.sweep import sweep
 
     root = tmp_path_factory.mktemp("sweeps")
     sweep(
@@ -404,13 +405,13 @@ def test_a_failed_write_never_discards_the_computed_comparison(tmp_path, monkeyp
     is one line naming where the results were kept, and that file holds the whole report."""
     import errno
 
-    from ridax import compare as compare_lib
+    from ridax.experiments import compare as compare_lib
 
     def full_disk(path, write):
         raise OSError(errno.ENOSPC, "No space left on device", str(path))
 
     monkeypatch.setattr(compare_lib, "atomic_write", full_disk)
-    monkeypatch.setattr("ridax.plots.atomic_write", full_disk, raising=False)
+    monkeypatch.setattr("ridax.views.plots.atomic_write", full_disk, raising=False)
     out = tmp_path / "cmp"
     argv = ["compare", "task0", "task1", "--seeds", "4", "--steps", "20", "--reps", "20", "--no-progress"]
     rc = main([*argv, "--out", str(out)])
@@ -442,7 +443,7 @@ def test_a_window_longer_than_the_run_is_refused_and_the_default_fits_a_short_ru
 
 def test_sweeps_of_other_lengths_are_refused_and_faulted_sweeps_are_their_own_variants(tmp_path):
     import ridax
-    from ridax import faults
+    from ridax.runner import faults
 
     short = ridax.sweep("task1", seeds=4, steps=20, out=tmp_path / "short", progress=False)
     longer = ridax.sweep("task1", seeds=4, steps=30, out=tmp_path / "long", progress=False)

@@ -11,7 +11,7 @@ from hypothesis import given, settings, strategies as st
 import ridax
 from ridax import core
 from ridax.core import Proposal, Teacher
-from ridax.reflexes import CollisionReflex, from_function
+from ridax.worlds.grid.reflexes import CollisionReflex, from_function
 
 
 def _override_when(threshold, rank, to):

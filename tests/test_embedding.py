@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import ridax
-from ridax import engine
+from ridax.runner import engine
 from helpers import assert_trees_bitwise_equal
 
 STEPS = 60

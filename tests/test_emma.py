@@ -12,7 +12,8 @@ import pytest
 from scipy.stats import binomtest, fisher_exact, mannwhitneyu
 
 import ridax
-from ridax import emma, engine
+from ridax.experiments import emma
+from ridax.runner import engine
 from ridax.worlds.grid import arena as arena_lib
 from ridax.worlds.grid.world import FLASH, STAY, GridWorld, Pose, Predator
 

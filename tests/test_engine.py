@@ -17,9 +17,10 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 import ridax
-from ridax import engine, tasks
+from ridax.runner import engine
+from ridax.experiments import tasks
 from ridax.learners import RRNN
-from ridax.reflexes import CollisionReflex
+from ridax.worlds.grid.reflexes import CollisionReflex
 
 from helpers import (
     BIN_LENGTHS,
@@ -346,7 +347,6 @@ def test_progress_runs_in_chunks_with_the_same_results(capsys):
 def test_many_seeds_run_in_cache_sized_chunks_by_default(monkeypatch):
     """Beyond twice a chunk's arenas per device, run() cuts the seeds into chunks of about that
     many (so a chunk's state stays in a CPU core's cache); the results stay the same."""
-    from ridax.sweep import chunking
 
     config = tasks.task1()
     whole = ridax.run(config, seeds=9, steps=20)
@@ -356,7 +356,7 @@ def test_many_seeds_run_in_cache_sized_chunks_by_default(monkeypatch):
         run_fn = compiled(*key)
         return lambda seeds, *rest: batches.append(len(seeds)) or run_fn(seeds, *rest)
 
-    monkeypatch.setattr(chunking, "arenas_per_chunk", lambda platform, n: 2)
+    monkeypatch.setattr(ridax.engine, "arenas_per_chunk", lambda platform, n: 2)
     monkeypatch.setattr(ridax.engine, "_compiled", counting)
     chunked = ridax.run(config, seeds=9, steps=20)
     assert len(batches) == 5 and set(batches) == {2}  # ceil(9 / 2) chunks of 2, the last padded
@@ -367,7 +367,7 @@ def test_many_seeds_run_in_cache_sized_chunks_by_default(monkeypatch):
 def test_params_with_numpy_leaves_reuse_the_compiled_program():
     """A params pytree of NumPy leaves (as ``ridax.sweep.grid.set_param`` gives) runs through the
     program compiled for ``config.params()``'s jax arrays, not a second one."""
-    from ridax.sweep.grid import set_param
+    from ridax.runner.params import set_param
 
     config = tasks.task1()
     ridax.run(config, seeds=3, steps=20, record="bins")

@@ -17,7 +17,7 @@ from scipy import stats as sps
 
 import ridax
 from ridax.learners.base import NoParams
-from ridax.reflexes import CollisionReflex
+from ridax.worlds.grid.reflexes import CollisionReflex
 from ridax.worlds.grid.arena import ACTIONS, N_ACTIONS, TURNS
 
 
@@ -66,7 +66,7 @@ def test_make_and_gymnax_make_build_the_registered_ids():
     assert env == same and jax.tree.all(jax.tree.map(np.array_equal, params, same_params))
     light, light_params = ridax.make("ArenaLight-thesis", fixed_start=True)
     assert light.observation_space(light_params).shape == (30,) and bool(light_params.fixed_start)
-    assert set(ridax.worlds.grid.env.ENV_IDS) <= set(gymnax.registered_envs)
+    assert set(ridax.wrappers.arena_env.ENV_IDS) <= set(gymnax.registered_envs)
     with pytest.raises(ValueError, match="env_id: 'Arena-mars'"):
         ridax.make("Arena-mars")
 

@@ -11,9 +11,11 @@ import pytest
 import scipy.stats
 
 import ridax
-from ridax import engine, faults as fault_lib, tasks
-from ridax.faults import Fault, parse_fault
-from ridax.sweep import grid as sweep_grid
+from ridax.runner import engine
+from ridax.runner import faults as fault_lib
+from ridax.experiments import tasks
+from ridax.runner.faults import Fault, parse_fault
+from ridax.runner import params as sweep_grid
 from ridax.worlds.grid.arena import FORWARD
 
 STEPS, AT, SEEDS = 160, 100, 256  # the task-1 DA is trained by step 100 (about 0.7 collisions per 10 steps)

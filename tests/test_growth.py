@@ -7,8 +7,8 @@ import numpy as np
 from scipy.stats import mannwhitneyu, wilcoxon
 
 import ridax
-from ridax import tasks
-from ridax.reflexes import LightAvoidingReflex
+from ridax.experiments import tasks
+from ridax.worlds.grid.reflexes import LightAvoidingReflex
 
 SEEDS, TRAIN, STEPS = 96, 200, 100
 

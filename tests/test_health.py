@@ -10,8 +10,10 @@ import numpy as np
 import pytest
 
 import ridax
-from ridax import compare, reports, tasks
-from ridax.engine import DivergenceWarning
+from ridax.experiments import compare
+from ridax.experiments import reports
+from ridax.experiments import tasks
+from ridax.runner.engine import DivergenceWarning
 from ridax.learners import RRNN
 
 SEEDS, STEPS = 48, 400
@@ -118,7 +120,7 @@ def test_a_sweep_stores_nonfinite_at_and_warns_on_a_divergent_grid(tmp_path):
 
 
 def test_the_cli_names_the_count_and_warns_in_one_line(capsys):
-    from ridax.cli import main
+    from ridax.cli.app import main
 
     assert (
         main(

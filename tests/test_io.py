@@ -2,7 +2,7 @@
 
 import pytest
 
-from ridax import _io
+from ridax.io import files as _io
 
 
 def test_a_staged_directory_lands_whole(tmp_path):
@@ -42,7 +42,7 @@ def test_read_checks_only_the_arrays_it_reads_each_against_its_own_checksum(tmp_
 
     import numpy as np
 
-    from ridax._io import NpzReader, write_npz
+    from ridax.io.files import NpzReader, write_npz
 
     good = tmp_path / "good.npz"
     a, b = np.arange(12, dtype=np.int32).reshape(3, 4), np.linspace(0, 1, 5)

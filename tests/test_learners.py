@@ -12,11 +12,14 @@ from hypothesis import given, settings, strategies as st
 from hypothesis.extra import numpy as hnp
 
 import ridax
-from ridax import engine, rng, sensors
+from ridax import sensors
+from ridax.runner import engine
+from ridax.runner import rng
 from ridax.core import Proposal, Teacher
 from ridax.learners import ARP, LEARNERS, MLP, RRNN, Forward, Perceptron, arp as arp_lib
-from ridax.reflexes import from_function
-from ridax.sweep import param_names, set_param
+from ridax.learners.base import sized
+from ridax.worlds.grid.reflexes import from_function
+from ridax.experiments.sweep import param_names, set_param
 
 from helpers import assert_trees_bitwise_equal, seed_slice
 
@@ -39,10 +42,18 @@ def test_registry_names_every_learner():
         assert cls.name == name
 
 
-def test_action_space_is_five_int32_actions():
+def test_a_learner_knows_no_world_until_sized():
+    """A learner's action count comes from the world: unset it refuses to say how much noise or
+    how many weights it needs; a VehicleConfig sizes it to the grid's five moves; given, it is kept."""
+    for cls in (RRNN, Perceptron, MLP, ARP):
+        with pytest.raises(ValueError, match=r"learner.n_actions: .* has not been sized"):
+            cls().n_noise
+        assert ridax.tasks.task1(learner=cls()).learner.n_actions == ridax.arena.N_ACTIONS
+        assert cls(n_actions=3).n_init(4) != cls(n_actions=5).n_init(4)
     for learner in NEW.values():
-        assert learner.n_actions == ridax.arena.N_ACTIONS
         assert learner.action_spec == jax.ShapeDtypeStruct((), jnp.int32)
+    with pytest.raises(ValueError, match=r"learner: mlp proposes one of 3 actions, but the grid world has 5"):
+        ridax.tasks.task1(learner=MLP(n_actions=3))
 
 
 def test_rida_collides_less_in_the_second_half(rida):
@@ -99,7 +110,7 @@ def test_bad_values_are_refused_naming_the_field(make, field):
         make()
 
 
-_mlp = MLP(hidden=8)
+_mlp = MLP(hidden=8, n_actions=5)
 _mlp_step = jax.jit(_mlp.step)
 _mlp_init = jax.jit(lambda params, u: _mlp.init(params, N_INPUTS, u))
 
@@ -148,7 +159,7 @@ def test_mlp_learns_for_the_action_it_chose_not_the_greedy_one():
 
 def test_arp_spins_follow_eq_3_7():
     """Prob(s = +1) = 1 / (1 + exp(-2 beta h)); a unit fires when its uniform falls below it."""
-    model = ARP(beta=0.7)
+    model = ARP(beta=0.7, n_actions=5)
     params = model.params()
     w = np.random.default_rng(1).uniform(-1, 1, (N_INPUTS + 1, 5)).astype(np.float32)
     state = arp_lib.ARPState(w=jnp.asarray(w), last_x=jnp.zeros(N_INPUTS + 1), last_action=jnp.int32(0), pending=False)
@@ -257,8 +268,8 @@ def test_the_learner_drives_a_gymnax_env_behind_the_reflex_wrapper(name):
     """The DA picks the actions of a gymnax-protocol env inside a jitted scan; the wrapper's RI
     overrides its moves into the wall, and its reward ("replace": the RI's R when it won) teaches
     it, so the RI overrides a learning DA less and less, and less than the same DA frozen."""
-    learner, n = NEW[name], 5
     env = ridax.ReflexWrapper(_Ahead(), (_wall_reflex(),), reward="replace")
+    learner, n = sized(NEW[name], env.action_space(env.default_params).n), 5  # sized by the env's actions
     env_params = env.default_params
     no_teacher = Teacher(taught=jnp.bool_(False), action=jnp.int32(0))
 

@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 import ridax
-from ridax import arena as arena_lib, reflexes, sensors
+from ridax import arena as arena_lib, sensors
+from ridax.worlds.grid import reflexes
 from ridax.worlds.grid.arena import ACTIONS
 
 

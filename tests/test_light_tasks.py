@@ -10,7 +10,10 @@ import pytest
 from scipy import stats
 
 import ridax
-from ridax import checkpoint, engine, reports, tasks
+from ridax.io import checkpoint
+from ridax.runner import engine
+from ridax.experiments import reports
+from ridax.experiments import tasks
 
 SEEDS = 64
 
@@ -125,7 +128,7 @@ def test_the_taught_perceptron_collides_less_than_an_untaught_one():
 def test_a_given_trained_da_teaches_as_well():
     """Item 6: any trained DA can be the instructor, here task 1's DAs from an earlier run (the
     teacher reading names the instructor's inputs: task 1's sonar)."""
-    from ridax.readings import Readings
+    from ridax.experiments.readings import Readings
 
     teacher = ridax.run(tasks.task1(), seeds=SEEDS, steps=tasks.TASK4_TEACHER_STEPS, record="bins").final.learner
     taught = ridax.run(
@@ -153,7 +156,7 @@ def test_a_teacher_without_training_must_be_given_with_the_right_shape(no_compil
 
 
 def test_teachers_of_the_same_default_name_in_two_phases_still_train_themselves():
-    from ridax.reflexes import CollisionReflex, from_policy
+    from ridax.worlds.grid.reflexes import CollisionReflex, from_policy
 
     outer = from_policy(((tasks.task1(), 30),), rank=1)
     config = tasks.task4_training().replace(
@@ -217,7 +220,7 @@ def test_a_da_checkpoint_of_another_input_layout_is_refused(tmp_path):
         reports.load_da(tmp_path / "da1.npz", tasks.task2(), np.arange(4))  # 30 inputs, not 15
 
 
-@pytest.mark.filterwarnings("ignore::ridax.engine.DivergenceWarning")  # the printed form, on purpose
+@pytest.mark.filterwarnings("ignore::ridax.runner.engine.DivergenceWarning")  # the printed form, on purpose
 def test_a_da_checkpoint_of_another_learner_is_refused(tmp_path):
     from ridax.learners.rrnn import RRNN
 
@@ -349,7 +352,7 @@ def test_task2_takes_another_light_position():
 def test_cli_task4_loads_its_instructor_from_a_saved_da(tmp_path, capsys):
     """--load-teacher takes the DA the teacher reading names (task 2's by default), and refuses
     a DA of the other inputs with one line."""
-    from ridax.cli import main
+    from ridax.cli.app import main
 
     t2, t1 = tmp_path / "t2.ckpt", tmp_path / "t1.ckpt"
     assert main(["run", "task2", "--seeds", "4", "--steps", "30", "--save-da", str(t2), "--no-progress"]) == 0

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import ridax
-from ridax import rng
+from ridax.runner import rng
 
 _PATH = Path(__file__).resolve().parents[1] / "benchmarks" / "numpy_vehicle.py"
 _spec = importlib.util.spec_from_file_location("numpy_vehicle", _PATH)

@@ -9,8 +9,8 @@ import pytest
 from hypothesis import given, settings, strategies as st
 from PIL import Image
 
-from ridax import playback as pb
-from ridax.playback import (
+from ridax.views import playback as pb
+from ridax.views.playback import (
     CAPTION_PX,
     COLLISION_COLOR,
     DA_COLOR,
@@ -213,7 +213,7 @@ def test_no_collisions_no_red():
 @pytest.mark.parametrize("cell_px", [4, 32])
 def test_every_picture_has_a_legend_with_each_symbol(cell_px):
     """The band under the map shows a swatch of every colour the map uses, with its text."""
-    from ridax.playback import LEGEND
+    from ridax.views.playback import LEGEND
 
     rows, cols, heads, collided, winner = bumpy_run()
     for img in (
@@ -507,8 +507,8 @@ def test_saved_files_get_the_usual_permissions(tmp_path):
 def test_a_long_plot_title_wraps_inside_the_figure():
     import numpy as np
 
-    from ridax import plots
-    from ridax.stats import mean_ci
+    from ridax.views import plots
+    from ridax.experiments.stats import mean_ci
 
     title = "task 2, RIDA: light-RI activations and positive reinforcement (fig. 7-12), 1000 seeds"
     curve = np.ones((3, 5))
@@ -522,7 +522,7 @@ def test_a_long_plot_title_wraps_inside_the_figure():
 def test_a_jump_to_the_next_legs_start_draws_no_line_through_the_wall():
     import numpy as np
 
-    from ridax import playback
+    from ridax.views import playback
 
     walls = np.zeros((5, 9), bool)
     walls[0, :] = walls[-1, :] = walls[:, 0] = walls[:, -1] = True

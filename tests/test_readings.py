@@ -7,9 +7,10 @@ import pytest
 from hypothesis import given, strategies as st
 
 import ridax
-from ridax import readings as R, tasks
-from ridax.cli import main
-from ridax.reflexes import CollisionReflex, LightSeekingReflex, PolicyReflex
+from ridax.experiments import readings as R
+from ridax.experiments import tasks
+from ridax.cli.app import main
+from ridax.worlds.grid.reflexes import CollisionReflex, LightSeekingReflex, PolicyReflex
 from ridax.worlds.grid import arena as arena_lib
 from ridax.worlds.grid.arena import ACTIONS
 

@@ -1,4 +1,4 @@
-"""Every ```python block of README.md runs as it is printed.
+"""Every ```python block of README.md and of docs/*.md runs as it is printed.
 
 Each block is its own test case, in a fresh namespace and an empty working directory, so a
 block that uses a name it does not import or define, or that reads a file it does not write,
@@ -17,11 +17,12 @@ from pathlib import Path
 
 import pytest
 
-README = Path(__file__).resolve().parent.parent / "README.md"
+REPO = Path(__file__).resolve().parent.parent
+PAGES = [REPO / "README.md", *sorted((REPO / "docs").glob("*.md"))]
 FENCE = re.compile(r"^(?P<indent>[ \t]*)```(?P<lang>\S*)[ \t]*$")
 
 
-def python_blocks(text: str) -> list[tuple[int, str]]:
+def python_blocks(text: str, name: str = "README.md") -> list[tuple[int, str]]:
     """(line of the opening fence, dedented code) of every ```python block, in order."""
     blocks, lines, i = [], text.splitlines(), 0
     while i < len(lines):
@@ -34,7 +35,7 @@ def python_blocks(text: str) -> list[tuple[int, str]]:
         while i < len(lines) and lines[i].strip() != "```":
             i += 1
         if i == len(lines):
-            raise AssertionError(f"README.md line {start + 1}: unclosed code fence")
+            raise AssertionError(f"{name} line {start + 1}: unclosed code fence")
         if opening["lang"] == "python":
             body = [line[len(indent) :] if line.startswith(indent) else line for line in lines[start + 1 : i]]
             blocks.append((start + 1, textwrap.dedent("\n".join(body)) + "\n"))
@@ -42,11 +43,26 @@ def python_blocks(text: str) -> list[tuple[int, str]]:
     return blocks
 
 
-BLOCKS = python_blocks(README.read_text(encoding="utf-8"))
+BLOCKS = [
+    (f"{page.relative_to(REPO)}:{line}", code)
+    for page in PAGES
+    for line, code in python_blocks(page.read_text(encoding="utf-8"), str(page.relative_to(REPO)))
+]
 
 
-def test_readme_has_its_python_blocks():
-    assert len(BLOCKS) >= 7, f"found {len(BLOCKS)} python blocks in README.md"
+def test_readme_and_docs_have_their_python_blocks():
+    assert sum(where.startswith("README.md") for where, _ in BLOCKS) >= 1, "README.md has no python block"
+    assert len(BLOCKS) >= 8, f"found {len(BLOCKS)} python blocks in README.md and docs/"
+
+
+def test_every_relative_link_resolves():
+    """Links between the pages, and from them to files, point at something that exists."""
+    broken = []
+    for page in PAGES:
+        for target in re.findall(r"\]\(([^)\s#]+)(?:#[^)\s]*)?\)", page.read_text(encoding="utf-8")):
+            if not re.match(r"[a-z]+:", target) and not (page.parent / target).exists():
+                broken.append(f"{page.relative_to(REPO)} -> {target}")
+    assert not broken, broken
 
 
 def _free_port() -> int:
@@ -55,12 +71,12 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-@pytest.mark.parametrize(("line", "code"), BLOCKS, ids=[f"line-{line}" for line, _ in BLOCKS])
+@pytest.mark.parametrize(("line", "code"), BLOCKS, ids=[where for where, _ in BLOCKS])
 def test_readme_block(line, code, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     if "jax.distributed" in code:  # once per process: run it in a fresh one
         code = re.sub(r"localhost:\d+", f"localhost:{_free_port()}", code)
         done = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=300)
-        assert done.returncode == 0, f"README.md line {line}:\n{done.stdout}\n{done.stderr}"
+        assert done.returncode == 0, f"{line}:\n{done.stdout}\n{done.stderr}"
         return
-    exec(compile(code, f"README.md:{line}", "exec"), {"__name__": f"readme_line_{line}"})
+    exec(compile(code, line, "exec"), {"__name__": "readme_" + re.sub(r"\W", "_", line)})

@@ -9,9 +9,9 @@ import pytest
 from scipy.stats import binomtest
 
 import ridax
-from ridax import rng
+from ridax.runner import rng
 from ridax.worlds.grid.arena import ACTIONS
-from ridax.reflexes import CollisionReflex, Proposal, from_function
+from ridax.worlds.grid.reflexes import CollisionReflex, Proposal, from_function
 
 from helpers import N_SEEDS, STEPS, assert_physical_trajectory, blocked_of, run_small
 
@@ -168,7 +168,7 @@ def test_from_function_ri_numeric_params_are_swept_without_recompiling():
     params = config.params()
     assert set(params.reflexes[1]) == {"bonus"}
     swept = params.replace(reflexes=(params.reflexes[0], {"bonus": jnp.float32(-0.5)}))
-    from ridax import engine
+    from ridax.runner import engine
 
     compiled = engine._compiled(config, STEPS, "full")
     result = ridax.run(config, seeds=N_SEEDS, steps=STEPS, params=swept)

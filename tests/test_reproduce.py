@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from ridax import reports, reproduce
-from ridax.cli import main
-from ridax.readings import Readings
+from ridax.experiments import reports
+from ridax.experiments import reproduce
+from ridax.cli.app import main
+from ridax.experiments.readings import Readings
 
 SEEDS = 8
 
@@ -144,7 +145,7 @@ def test_reproduce_bad_input_is_one_line(tmp_path, capsys, argv, words):
 def test_the_walker_tables_sit_beside_the_thesis_with_their_claims():
     """Tables 5-1..5-5 as markdown, from the walker experiment's table and ordering (a synthetic
     run here; tests/test_walker.py runs the walker itself)."""
-    from ridax.worlds.walker import experiment
+    from ridax.experiments import walker as experiment
 
     rng = np.random.default_rng(0)
     shape = (5, 4, 1)

@@ -14,7 +14,9 @@ from hypothesis.extra import numpy as hnp
 from scipy.stats import kstest
 
 import ridax
-from ridax import rng, sensors, tasks
+from ridax import sensors
+from ridax.runner import rng
+from ridax.experiments import tasks
 from ridax.learners import RRNN, RRNNState
 
 from helpers import N_SEEDS, run_small
@@ -48,7 +50,7 @@ def zeros_u(model: RRNN):
 
 @pytest.mark.parametrize("store", ["dense", "auto"])
 def test_init_shapes_and_zero_traces(store):
-    model = RRNN(features=7, feature_trace_store=store)
+    model = RRNN(n_actions=5, features=7, feature_trace_store=store)
     state = fresh_state(model)
     assert model.n_init(N_INPUTS) == N_INPUTS * 7 + 7 * 5 + 7 + 1
     assert model.n_noise == 7 + 5
@@ -105,7 +107,7 @@ def test_a_swept_feature_trace_compiles_the_stored_trace():
 
 
 def test_init_weights_uniform_in_minus_one_one():
-    model = RRNN(features=40)
+    model = RRNN(n_actions=5, features=40)
     state = fresh_state(model)
     weights = np.concatenate([np.ravel(state.v), np.ravel(state.w), np.ravel(state.critic_w), [float(state.critic_b)]])
     assert weights.size == model.n_init(N_INPUTS)
@@ -116,7 +118,7 @@ def test_init_weights_uniform_in_minus_one_one():
 
 
 def test_params_mirror_the_spec():
-    model = RRNN(feature_rate=0.25, discount=0.5)
+    model = RRNN(n_actions=5, feature_rate=0.25, discount=0.5)
     params = model.params()
     assert float(params.feature_rate) == 0.25 and float(params.discount) == 0.5
     assert params.action_noise.dtype == jnp.float32
@@ -134,7 +136,7 @@ def test_winner_take_all_keeps_exactly_the_local_maxima(data):
     # small integers: x @ v is exact, and ties happen
     v = data.draw(hnp.arrays(np.float32, (n, features), elements=st.integers(-4, 4).map(float)))
     x = data.draw(hnp.arrays(np.float32, (n,), elements=st.sampled_from([0.0, 1.0])))
-    model = RRNN(features=features, neighbourhood=hood, feature_noise=0.0)
+    model = RRNN(n_actions=5, features=features, neighbourhood=hood, feature_noise=0.0)
     g = np.asarray(jax.jit(model.features_of)(model.params(), v, x, jnp.zeros(features)))
     f = x @ v
     for i in range(features):
@@ -144,7 +146,7 @@ def test_winner_take_all_keeps_exactly_the_local_maxima(data):
 
 
 def test_feature_noise_is_bounded_by_its_scale():
-    model = RRNN(features=6, neighbourhood=0, feature_noise=0.5)
+    model = RRNN(n_actions=5, features=6, neighbourhood=0, feature_noise=0.5)
     v = jnp.zeros((N_INPUTS, 6))
     u = rng.uniform("hash", jnp.uint32(1), 1, rng.STREAM_LEARNER, (6,))
     g = np.asarray(model.features_of(model.params(), v, X, u))  # N = 0: g = f = the noise
@@ -155,7 +157,7 @@ def test_feature_noise_is_bounded_by_its_scale():
 
 
 def test_no_update_on_the_first_step():
-    model = RRNN(features=8)
+    model = RRNN(n_actions=5, features=8)
     state = fresh_state(model)
     step = jax.jit(model.step)
     _, after = step(model.params(), state, X, jnp.float32(-1.0), zeros_u(model))
@@ -170,6 +172,7 @@ def test_no_update_on_the_first_step():
 def test_punished_action_value_falls_and_only_its_column_changes():
     """R = -1 with zero noise and a zero critic: a_j drops by alpha' |g|^2, other a_k stay."""
     model = RRNN(
+        n_actions=5,
         features=10,
         feature_rate=0.0,
         action_rate=0.5,
@@ -194,7 +197,7 @@ def test_punished_action_value_falls_and_only_its_column_changes():
 
 
 def test_repeated_punishment_makes_the_da_abandon_the_action():
-    model = RRNN(features=20, feature_noise=0.0, action_noise=0.0)  # default rates
+    model = RRNN(n_actions=5, features=20, feature_noise=0.0, action_noise=0.0)  # default rates
     params, u = model.params(), zeros_u(model)
     state = fresh_state(model, seed=11, zero_critic=True)
     step = jax.jit(model.step)
@@ -209,7 +212,7 @@ def test_repeated_punishment_makes_the_da_abandon_the_action():
 
 
 def test_critic_modes_learn_differently():
-    printed, conventional = RRNN(features=8, critic="printed"), RRNN(features=8)
+    printed, conventional = RRNN(features=8, critic="printed", n_actions=5), RRNN(features=8, n_actions=5)
     outcomes = []
     for model in (printed, conventional):
         state = fresh_state(model)
@@ -222,7 +225,7 @@ def test_critic_modes_learn_differently():
     assert float(outcomes[0].last_p) in (-1.0, 1.0)  # the printed critic is sign-valued
 
 
-@pytest.mark.filterwarnings("ignore::ridax.engine.DivergenceWarning")  # the printed form, on purpose
+@pytest.mark.filterwarnings("ignore::ridax.runner.engine.DivergenceWarning")  # the printed form, on purpose
 def test_both_critic_modes_run_in_a_vehicle(task1_config, task1_full):
     printed = run_small(task1_config.replace(learner=RRNN(critic="printed")))
     for result in (printed, task1_full):

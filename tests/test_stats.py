@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from ridax import stats as S
+from ridax.experiments import stats as S
 
 RNG = np.random.default_rng(12345)
 
@@ -488,7 +488,7 @@ def test_plot_learning_curves_writes_png(tmp_path):
     import matplotlib
     from PIL import Image
 
-    from ridax.plots import plot_learning_curves
+    from ridax.views.plots import plot_learning_curves
 
     backend = matplotlib.get_backend()
     curves = {
@@ -512,7 +512,7 @@ def test_plot_learning_curves_writes_png(tmp_path):
 
 
 def test_plot_learning_curves_bad_input(tmp_path):
-    from ridax.plots import plot_learning_curves
+    from ridax.views.plots import plot_learning_curves
 
     with pytest.raises(ValueError, match="curves"):
         plot_learning_curves({}, tmp_path / "x.png")
@@ -522,7 +522,7 @@ def test_plot_learning_curves_bad_input(tmp_path):
 
 
 def test_a_ratio_of_means_with_a_zero_denominator_is_infinite_not_huge():
-    from ridax.reports import _ratio_of_means
+    from ridax.experiments.reports import _ratio_of_means
 
     assert _ratio_of_means(np.array([[1.0, 0.0], [2.0, 0.0]])) == np.inf
     assert _ratio_of_means(np.zeros((3, 2))) == np.inf
@@ -646,7 +646,7 @@ def test_bca_is_scipys_bootstrap(statistic):
 def test_score_distribution_is_the_share_above_each_threshold_with_a_band(tmp_path):
     from PIL import Image
 
-    from ridax import plots
+    from ridax.views import plots
 
     x = np.array([0, 1, 1, 2, 5, 9], float)
     taus = np.array([-1, 0, 1, 4.5, 9])

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ridax.store import CorruptChunkError, LockedError, StoreError, SweepStore, VersionChangeError, config_hash
+from ridax.io.store import CorruptChunkError, LockedError, StoreError, SweepStore, VersionChangeError, config_hash
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -272,7 +272,7 @@ def grid_sweep_store(d: Path, n_seeds: int, chunk_seeds: int, n_points: int, chu
     ],
 )
 def test_read_all_lays_sweep_chunks_on_the_grid(tmp_path, n_seeds, chunk_seeds, n_points, chunk_points):
-    from ridax.sweep import SWEEP_KIND
+    from ridax.experiments.sweep import SWEEP_KIND
 
     assert SWEEP_KIND == "ridax.sweep"
     store, want = grid_sweep_store(tmp_path, n_seeds, chunk_seeds, n_points, chunk_points)
@@ -379,7 +379,7 @@ CHILD = (
     CHUNK_CODE
     + """
 import sys, time
-from ridax.store import SweepStore
+from ridax.io.store import SweepStore
 import numpy as np
 d, slow_at = sys.argv[1], int(sys.argv[2])
 store = SweepStore.create_or_open(d, CONFIG, N, VERSIONS)

@@ -23,10 +23,12 @@ import numpy as np
 import pytest
 
 import ridax
-from ridax import cli, tasks
-from ridax import sweep as sweep_lib
-from ridax.sweep import grid as sweep_grid, manifest as sweep_manifest
-from ridax.store import StoreError
+from ridax.cli import app as cli
+from ridax.experiments import tasks
+from ridax.experiments import sweep as sweep_lib
+from ridax.experiments.sweep import manifest as sweep_manifest
+from ridax.runner import params as sweep_grid
+from ridax.io.store import StoreError
 
 REPO = Path(__file__).resolve().parents[1]
 STEPS = 25
@@ -151,7 +153,7 @@ def test_param_names_and_set_param():
 def test_function_reflex_parameters_are_sweepable():
     import jax.numpy as jnp
 
-    from ridax.reflexes import Proposal, from_function
+    from ridax.worlds.grid.reflexes import Proposal, from_function
 
     def forward(params, senses, da_action, u):
         return Proposal(active=senses["sonar"][8] > 0, action=jnp.int32(2), reinforcement=jnp.float32(params["reward"]))
@@ -301,7 +303,7 @@ def test_function_identity_is_name_and_code_hash():
 def test_edited_function_reflex_is_refused_on_resume(tmp_path):
     import jax.numpy as jnp
 
-    from ridax.reflexes import Proposal, from_function
+    from ridax.worlds.grid.reflexes import Proposal, from_function
 
     def forward(params, senses, da_action, u):
         return Proposal(active=senses["sonar"][8] > 0, action=jnp.int32(2), reinforcement=jnp.float32(params["reward"]))
@@ -410,7 +412,7 @@ def test_a_second_writer_is_refused_in_one_line_naming_the_first(grid_sweep, tmp
         [
             sys.executable,
             "-c",
-            f"from ridax.store import SweepStore; import time\nwith SweepStore.open({str(d)!r}).lock():\n"
+            f"from ridax.io.store import SweepStore; import time\nwith SweepStore.open({str(d)!r}).lock():\n"
             "    print('held', flush=True); time.sleep(60)",
         ],
         stdout=subprocess.PIPE,
@@ -432,7 +434,7 @@ def test_a_resume_across_versions_is_refused_in_one_line_unless_allowed(grid_swe
     before = digest(d)
     other = {**sweep_manifest._versions(), "ridax": "0.2.0+0000000000"}
     monkeypatch.setattr(sweep_manifest, "_versions", lambda: other)
-    monkeypatch.setattr(sys.modules["ridax.sweep.run"], "_versions", lambda: other)
+    monkeypatch.setattr(sys.modules["ridax.experiments.sweep.run"], "_versions", lambda: other)
     code, captured = run_cli(CLI_ARGS + ["--out", str(d)], capsys)
     assert code == 2 and "other versions" in captured.err and "--allow-version-change" in captured.err
     assert len(captured.err.strip().splitlines()) == 1 and digest(d) == before

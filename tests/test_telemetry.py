@@ -7,9 +7,11 @@ import pytest
 from PIL import Image
 
 import ridax
-from ridax import playback, tasks, telemetry
-from ridax.cli import main
-from ridax.playback import TRAIL_COLOR, WALL_COLOR, cell_center
+from ridax.views import playback
+from ridax.experiments import tasks
+from ridax.io import telemetry
+from ridax.cli.app import main
+from ridax.views.playback import TRAIL_COLOR, WALL_COLOR, cell_center
 
 SEEDS, STEPS, RECORDED = 6, 60, (1, 4)
 

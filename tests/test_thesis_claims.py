@@ -8,7 +8,7 @@ import pytest
 from scipy import stats
 
 import ridax
-from ridax import tasks
+from ridax.experiments import tasks
 
 SEEDS, STEPS, ALPHA = 1024, 100, 0.01
 

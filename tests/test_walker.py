@@ -22,14 +22,17 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from mujoco import mjx
 
-from ridax import cli, core, engine
-from ridax.worlds.walker import drivers, experiment
+from ridax import core
+from ridax.cli import app as cli
+from ridax.runner import engine
+from ridax.worlds.walker import drivers
+from ridax.experiments import walker as experiment
 from ridax.worlds.walker.course import Course, locate
 from ridax.worlds.walker.env import LightParams, WalkerEnv, no_lights
 from ridax.worlds.walker.reflexes import LightSeekingReflex, WhiskerReflex
 from ridax.worlds.walker import scene as scene_lib
 from ridax.worlds.walker.scene import load
-from ridax.worlds.walker.trial import TrialSpec, default_params, make_trial
+from ridax.runner.walker_trial import TrialSpec, default_params, make_trial
 
 BATCH = 8
 SPEC = TrialSpec(max_time=6.0, record_every=5)

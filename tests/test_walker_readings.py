@@ -24,13 +24,15 @@ import pytest
 from flax import struct
 from mujoco import mjx
 
-from ridax import cli
-from ridax.worlds.walker import command, drivers, experiment
+from ridax.cli import app as cli
+from ridax.worlds.walker import drivers
+from ridax.cli import walker as command
+from ridax.experiments import walker as experiment
 from ridax.worlds.walker import scene as scene_lib
 from ridax.worlds.walker.course import Course, locate
 from ridax.worlds.walker.env import WalkerEnv, WalkerInfo, no_lights, whisker_touch
 from ridax.worlds.walker.reflexes import Readings, WhiskerReflex
-from ridax.worlds.walker.trial import TrialSpec, default_params, make_trial
+from ridax.runner.walker_trial import TrialSpec, default_params, make_trial
 
 DT = 0.02
 TOUCH = (10, 13)  # control steps the left whisker touches in the stand-in

@@ -10,7 +10,7 @@ import pytest
 
 import ridax
 from ridax.core import Proposal
-from ridax.reflexes import CollisionReflex, from_function
+from ridax.worlds.grid.reflexes import CollisionReflex, from_function
 
 
 @pytest.fixture(scope="module")

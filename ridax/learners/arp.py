@@ -38,8 +38,7 @@ import jax.numpy as jnp
 from flax import struct
 
 from ridax import _validate
-from ridax.rng import signed
-from ridax.worlds.grid.arena import N_ACTIONS
+from ridax.learners.base import check_n_actions, n_actions_of, signed
 
 NUMERIC_FIELDS = ("rate", "penalty", "beta", "init_scale")
 
@@ -89,7 +88,7 @@ def choose(h, fire, u):
 class ARP:
     """A_R-P DA spec. ``n_actions`` is static; the rest are traced (``params()``)."""
 
-    n_actions: int = N_ACTIONS
+    n_actions: int | None = None
     rate: float = 0.5
     penalty: float = 1.0
     beta: float = 3.0
@@ -98,7 +97,7 @@ class ARP:
     name = "arp"
 
     def __post_init__(self):
-        _validate.integer("learner.n_actions", self.n_actions, lo=1, hi=4096)
+        check_n_actions(self.n_actions)
         _validate.number("learner.rate", self.rate, 0.0, 10.0)
         _validate.number("learner.penalty", self.penalty, 0.0, 10.0)
         _validate.number("learner.beta", self.beta, 0.0, 1e3, lo_open=True)
@@ -111,10 +110,10 @@ class ARP:
 
     @property
     def n_noise(self) -> int:
-        return self.n_actions + 1  # one per spin, one for the choice when none fires
+        return n_actions_of(self) + 1  # one per spin, one for the choice when none fires
 
     def n_init(self, n_inputs: int) -> int:
-        return (n_inputs + 1) * self.n_actions
+        return (n_inputs + 1) * n_actions_of(self)
 
     def params(self) -> ARPParams:
         return ARPParams(**{name: jnp.float32(getattr(self, name)) for name in NUMERIC_FIELDS})
@@ -122,7 +121,7 @@ class ARP:
     def init(self, params: ARPParams, n_inputs: int, u_init) -> ARPState:
         """Weights uniform in +-init_scale. u_init: [n_init(n_inputs)]."""
         return ARPState(
-            w=signed(u_init, params.init_scale).reshape(n_inputs + 1, self.n_actions),
+            w=signed(u_init, params.init_scale).reshape(n_inputs + 1, n_actions_of(self)),
             last_x=jnp.zeros(n_inputs + 1, jnp.float32),
             last_action=jnp.int32(0),
             pending=jnp.bool_(False),
@@ -145,6 +144,6 @@ class ARP:
         w = state.w + jnp.where(state.pending, dw, 0.0)
         inputs = jnp.append(jnp.asarray(x, jnp.float32), 1.0)
         h = inputs @ w
-        fire = u[: self.n_actions] < firing_probability(params, h)
-        action = choose(h, fire, u[self.n_actions])
+        fire = u[: n_actions_of(self)] < firing_probability(params, h)
+        action = choose(h, fire, u[n_actions_of(self)])
         return action, ARPState(w=w, last_x=inputs, last_action=action, pending=jnp.bool_(True))

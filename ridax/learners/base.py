@@ -10,11 +10,13 @@ of ``params()`` as a pytree of arrays, so a grid of settings is vmapped, not rec
   previous step (the learning update for step t is made at step t + 1, when x_{t+1} is
   known), ``teacher`` a :class:`ridax.core.Teacher`: the action the winning RI took at the
   previous step, if one did, the "richer reinforcement" a supervised DA learns from (7.7.2).
-  ``action`` is the int32 index into ``ridax.arena.ACTIONS`` the DA proposes.
+  ``action`` is the int32 index of the world's action the DA proposes (0 .. n_actions - 1).
 - ``act(state, x)``: the greedy action (a trained DA used as an RI); ``end_phase(params,
   state)``: the state at the end of a training phase.
 
-The interface is :class:`ridax.core.Learner`.
+The interface is :class:`ridax.core.Learner`. A learner knows no world: its ``n_actions`` is
+None until the runner sizes it from the world's actions (:func:`sized`; the grid world's five
+moves in a :class:`ridax.VehicleConfig`), or the user gives it (``RRNN(n_actions=5)``).
 """
 
 from __future__ import annotations
@@ -24,7 +26,37 @@ import dataclasses
 import jax.numpy as jnp
 from flax import struct
 
-from ridax.worlds.grid.arena import FORWARD
+from ridax import _validate
+
+
+def signed(u, scale):
+    """Map uniform [0, 1) to uniform [-scale, scale)."""
+    return (2.0 * u - 1.0) * scale
+
+
+def check_n_actions(n_actions) -> None:
+    """``n_actions``: None (sized by the runner) or a count of actions."""
+    if n_actions is not None:
+        _validate.integer("learner.n_actions", n_actions, lo=1, hi=4096)
+
+
+def n_actions_of(learner) -> int:
+    """The learner's action count; ValueError when it has not been sized."""
+    if learner.n_actions is None:
+        raise ValueError(
+            f"learner.n_actions: {learner.name} has not been sized to a world; give n_actions (e.g. "
+            f"{type(learner).__name__}(n_actions=5) for the grid world's five moves), or run it in a "
+            "ridax.VehicleConfig, which sizes it"
+        )
+    return learner.n_actions
+
+
+def sized(learner, n_actions: int):
+    """`learner` with ``n_actions`` actions where it has the field and it is unset (None);
+    any other learner as it is."""
+    if dataclasses.is_dataclass(learner) and getattr(learner, "n_actions", 0) is None:
+        return dataclasses.replace(learner, n_actions=n_actions)
+    return learner
 
 
 @struct.dataclass
@@ -34,9 +66,15 @@ class NoParams:
 
 @dataclasses.dataclass(frozen=True)
 class Forward:
-    """A DA that always proposes F and never learns: the task-0 vehicle (7.3.2)."""
+    """A DA that always proposes ``action`` and never learns: the task-0 vehicle (7.3.2). The
+    default, 2, is the middle of five moves: the grid world's F (``ridax.arena.FORWARD``)."""
+
+    action: int = 2
 
     name = "forward"
+
+    def __post_init__(self):
+        _validate.integer("learner.action", self.action, lo=0)
 
     def n_init(self, n_inputs: int) -> int:
         return 0
@@ -50,10 +88,10 @@ class Forward:
         return jnp.zeros((), jnp.int32)
 
     def step(self, params, state, x, reinforcement, u, teacher=None):
-        return jnp.int32(FORWARD), state
+        return jnp.int32(self.action), state
 
     def act(self, state, x):
-        return jnp.int32(FORWARD)
+        return jnp.int32(self.action)
 
     def end_phase(self, params, state):
         return state

@@ -39,8 +39,7 @@ import optax
 from flax import struct
 
 from ridax import _validate
-from ridax.rng import signed
-from ridax.worlds.grid.arena import N_ACTIONS
+from ridax.learners.base import check_n_actions, n_actions_of, signed
 
 NUMERIC_FIELDS = ("learning_rate", "momentum", "action_noise", "init_scale")
 
@@ -73,7 +72,7 @@ class _Network(nn.Module):
     @nn.compact
     def __call__(self, x):
         y = nn.sigmoid(nn.Dense(self.hidden, name="hidden")(x))  # eq. 3-5
-        return jnp.tanh(nn.Dense(self.n_actions, name="out")(y))
+        return jnp.tanh(nn.Dense(n_actions_of(self), name="out")(y))
 
 
 def _optimizer(params: MLPParams) -> optax.GradientTransformation:
@@ -85,7 +84,7 @@ class MLP:
     """MLP DA spec. ``hidden`` and ``n_actions`` are static; the rest are traced (``params()``)."""
 
     hidden: int = 16
-    n_actions: int = N_ACTIONS
+    n_actions: int | None = None
     learning_rate: float = 0.3
     momentum: float = 0.5
     action_noise: float = 0.05
@@ -95,7 +94,7 @@ class MLP:
 
     def __post_init__(self):
         _validate.integer("learner.hidden", self.hidden, lo=1, hi=4096)
-        _validate.integer("learner.n_actions", self.n_actions, lo=1, hi=4096)
+        check_n_actions(self.n_actions)
         _validate.number("learner.learning_rate", self.learning_rate, 0.0, 10.0)
         _validate.number("learner.momentum", self.momentum, 0.0, 1.0, hi_open=True)
         _validate.number("learner.action_noise", self.action_noise, 0.0, 1e3)
@@ -108,21 +107,21 @@ class MLP:
 
     @property
     def n_noise(self) -> int:
-        return self.n_actions
+        return n_actions_of(self)
 
     @property
     def network(self) -> _Network:
-        return _Network(self.hidden, self.n_actions)
+        return _Network(self.hidden, n_actions_of(self))
 
     def n_init(self, n_inputs: int) -> int:
-        return (n_inputs + 1) * self.hidden + (self.hidden + 1) * self.n_actions
+        return (n_inputs + 1) * self.hidden + (self.hidden + 1) * n_actions_of(self)
 
     def params(self) -> MLPParams:
         return MLPParams(**{name: jnp.float32(getattr(self, name)) for name in NUMERIC_FIELDS})
 
     def init(self, params: MLPParams, n_inputs: int, u_init) -> MLPState:
         """Every weight and bias uniform in +-init_scale, momentum zero. u_init: [n_init(n_inputs)]."""
-        n, h, a = n_inputs, self.hidden, self.n_actions
+        n, h, a = n_inputs, self.hidden, n_actions_of(self)
         weights = signed(u_init, params.init_scale)
         cuts = (n * h, n * h + h, n * h + h + h * a)
         kernel_v, bias_v, kernel_w, bias_w = jnp.split(weights, cuts)

@@ -23,8 +23,7 @@ from flax import struct
 
 from ridax import _validate
 from ridax.core.types import Teacher
-from ridax.worlds.grid.arena import N_ACTIONS
-from ridax.rng import signed
+from ridax.learners.base import check_n_actions, n_actions_of, signed
 
 
 @struct.dataclass
@@ -52,10 +51,12 @@ class Perceptron:
     mode: str = "online"
     buffer: int = 256
     epochs: int = 10
+    n_actions: int | None = None
 
     name = "perceptron"
 
     def __post_init__(self):
+        check_n_actions(self.n_actions)
         _validate.choice("learner.mode", self.mode, ("online", "offline"))
         _validate.integer("learner.buffer", self.buffer, lo=1, hi=1_000_000)
         _validate.integer("learner.epochs", self.epochs, lo=1, hi=10_000)
@@ -63,10 +64,12 @@ class Perceptron:
         _validate.number("learner.action_noise", self.action_noise, 0.0, 1e3)
         _validate.number("learner.init_scale", self.init_scale, 0.0, 1e3)
 
-    n_noise = N_ACTIONS
+    @property
+    def n_noise(self) -> int:
+        return n_actions_of(self)
 
     def n_init(self, n_inputs: int) -> int:
-        return (n_inputs + 1) * N_ACTIONS
+        return (n_inputs + 1) * n_actions_of(self)
 
     def params(self) -> PerceptronParams:
         return PerceptronParams(
@@ -76,7 +79,7 @@ class Perceptron:
         )
 
     def init(self, params: PerceptronParams, n_inputs: int, u_init) -> PerceptronState:
-        w = signed(u_init, params.init_scale).reshape(n_inputs + 1, N_ACTIONS)
+        w = signed(u_init, params.init_scale).reshape(n_inputs + 1, n_actions_of(self))
         size = self.buffer if self.mode == "offline" else 1
         return PerceptronState(
             w=w,
@@ -96,7 +99,7 @@ class Perceptron:
         """Offline mode: train on the collected examples, ``epochs`` passes in order."""
         if self.mode != "offline":
             return state
-        eye = jnp.eye(N_ACTIONS)
+        eye = jnp.eye(n_actions_of(self))
 
         def example(w, i):
             x, t = state.examples[i], state.targets[i]
@@ -124,8 +127,8 @@ class Perceptron:
             targets = jnp.where(keep, targets.at[slot].set(teacher), targets)
             count = count + keep
         else:
-            target = jnp.where(taught, jnp.eye(N_ACTIONS)[jnp.maximum(teacher, 0)], 0.0)
-            own = jnp.where(taught, jnp.eye(N_ACTIONS)[jnp.maximum(state.last_action, 0)], 0.0)
+            target = jnp.where(taught, jnp.eye(n_actions_of(self))[jnp.maximum(teacher, 0)], 0.0)
+            own = jnp.where(taught, jnp.eye(n_actions_of(self))[jnp.maximum(state.last_action, 0)], 0.0)
             w = self._delta(params, w, state.last_x, target, own)
         inputs = jnp.append(x, 1.0)
         action = jnp.argmax(inputs @ w + signed(u, params.action_noise)).astype(jnp.int32)

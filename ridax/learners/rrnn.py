@@ -50,8 +50,7 @@ import jax.numpy as jnp
 from flax import struct
 
 from ridax import _validate
-from ridax.worlds.grid.arena import N_ACTIONS
-from ridax.rng import signed
+from ridax.learners.base import check_n_actions, n_actions_of, signed
 
 CRITICS = ("printed", "conventional")
 #: How trace_v is kept: "auto" rebuilds it from the last input and features where it is their
@@ -119,10 +118,12 @@ class RRNN:
     feature_noise: float = 0.1
     action_noise: float = 0.05
     feature_trace_store: str = "auto"
+    n_actions: int | None = None
 
     name = "rrnn"
 
     def __post_init__(self):
+        check_n_actions(self.n_actions)
         _validate.integer("learner.features", self.features, lo=1, hi=4096)
         _validate.integer("learner.neighbourhood", self.neighbourhood, lo=0, hi=self.features)
         _validate.choice("learner.critic", self.critic, CRITICS)
@@ -149,10 +150,10 @@ class RRNN:
 
     @property
     def n_noise(self) -> int:
-        return self.features + N_ACTIONS
+        return self.features + n_actions_of(self)
 
     def n_init(self, n_inputs: int) -> int:
-        return n_inputs * self.features + self.features * N_ACTIONS + self.features + 1
+        return n_inputs * self.features + self.features * n_actions_of(self) + self.features + 1
 
     def params(self) -> RRNNParams:
         return RRNNParams(**{name: jnp.float32(getattr(self, name)) for name in NUMERIC_FIELDS})
@@ -162,8 +163,8 @@ class RRNN:
         n, p = n_inputs, self.features
         weights = signed(u_init, 1.0)
         v = weights[: n * p].reshape(n, p)
-        w = weights[n * p : n * p + p * N_ACTIONS].reshape(p, N_ACTIONS)
-        critic_w = weights[n * p + p * N_ACTIONS : -1]
+        w = weights[n * p : n * p + p * n_actions_of(self)].reshape(p, n_actions_of(self))
+        critic_w = weights[n * p + p * n_actions_of(self) : -1]
         lean = self.rebuilds_feature_trace
         return RRNNState(
             v=v,
@@ -239,7 +240,7 @@ class RRNN:
         a = _contract(g, w) + signed(u[self.features :], params.action_noise)
         action = jnp.argmax(a).astype(jnp.int32)
 
-        chosen = (jnp.arange(N_ACTIONS) == action).astype(jnp.float32)
+        chosen = (jnp.arange(n_actions_of(self)) == action).astype(jnp.float32)
         eligibility_w = g[:, None] * chosen[None, :]
         if self.critic == "printed":
             eligibility_w = eligibility_w * w

@@ -47,7 +47,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ridax import brax_compat  # noqa: F401  (before brax: jax's missing names, mjx's quiet import)
+from ridax import _brax_compat as brax_compat  # noqa: F401  (before brax: jax's missing names, mjx's quiet import)
 
 from brax.envs.base import PipelineEnv, State
 from brax.io import mjcf
