@@ -36,6 +36,8 @@ _MODULES = {
 }
 #: Names reached as ``ridax.NAME``, and the module each comes from.
 _NAMES = {
+    "Agent": "ridax.runner.engine",
+    "GridWorld": "ridax.worlds.grid.world",
     "Params": "ridax.runner.engine",
     "Result": "ridax.runner.engine",
     "VehicleConfig": "ridax.runner.engine",

@@ -18,6 +18,8 @@ from hypothesis import given, settings, strategies as st
 
 import ridax
 from ridax.runner import engine
+from ridax.runner.engine import Agent
+from ridax.worlds.grid.world import GridWorld
 from ridax.experiments import tasks
 from ridax.learners import RRNN
 from ridax.worlds.grid.reflexes import CollisionReflex
@@ -308,7 +310,7 @@ def test_recorded_poses_never_enter_a_wall_in_random_arenas(flat_walls):
     walls[0, 0] = False  # at least one free cell
     arena = arena_from_walls(walls)
     config = ridax.VehicleConfig(
-        name="random", arena=arena, learner=RRNN(features=6), reflexes=(CollisionReflex(),), start=None
+        name="random", world=GridWorld(arena), agent=Agent(learner=RRNN(features=6), reflexes=(CollisionReflex(),))
     )
     r = ridax.run(config, seeds=N_SEEDS, steps=STEPS)
     assert_physical_trajectory(arena, r.poses, r.winner)

@@ -17,7 +17,7 @@ from ridax.runner import engine
 from ridax.runner import rng
 from ridax.core import Proposal, Teacher
 from ridax.learners import ARP, LEARNERS, MLP, RRNN, Forward, Perceptron, arp as arp_lib
-from ridax.learners.base import sized
+from ridax.learners.base import Tabled, sized
 from ridax.worlds.grid.reflexes import from_function
 from ridax.experiments.sweep import param_names, set_param
 
@@ -306,3 +306,20 @@ def test_the_learner_drives_a_gymnax_env_behind_the_reflex_wrapper(name):
     assert overrode.sum() > 0
     assert overrode[:, 50:].sum() < 0.5 * overrode[:, :50].sum()
     assert overrode.sum() < 0.5 * np.asarray(frozen).sum()
+
+
+def test_a_tabled_learner_acts_with_the_rows_of_its_table():
+    """Tabled sizes a learner to its table and turns the chosen index into that row (the walker's
+    RIDA driver: an RRNN whose five actions are five drive commands)."""
+    table = ((-1.0, 1.0), (1.0, 1.0), (1.0, -1.0))
+    tabled = Tabled(RRNN(features=4), table)
+    assert tabled.learner.n_actions == 3 and tabled.name == "rrnn"
+    params = tabled.params()
+    state = tabled.init(params, 2, jnp.linspace(0.1, 0.9, tabled.n_init(2)))
+    x = jnp.array([1.0, 0.0])
+    action, _ = tabled.step(params, state, x, jnp.float32(0.0), jnp.full(tabled.n_noise, 0.5), None)
+    index, _ = tabled.learner.step(params, state, x, jnp.float32(0.0), jnp.full(tabled.n_noise, 0.5), None)
+    assert action.shape == (2,) and np.array_equal(np.asarray(action), np.asarray(table[int(index)], np.float32))
+    assert np.array_equal(np.asarray(tabled.act(state, x)), np.asarray(table[int(tabled.learner.act(state, x))]))
+    with pytest.raises(ValueError, match=r"learner.n_actions: 5, but the table has 3 actions"):
+        Tabled(RRNN(n_actions=5), table)

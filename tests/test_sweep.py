@@ -242,7 +242,7 @@ def test_manifest_records_config_versions_and_seeds(grid_sweep):
     assert config["grid"] == [[k, v] for k, v in GRID.items()]
     assert config["seeds"]["range"] == [0, N_SEEDS] and len(config["seeds"]["sha256"]) == 64
     assert config["chunks"]["chunk_seeds"] == CHUNK and config["chunks"]["n_chunks"] == 3
-    assert config["vehicle"]["learner"]["action_rate"] == tasks.task1().learner.action_rate
+    assert config["vehicle"]["agent"]["learner"]["action_rate"] == tasks.task1().learner.action_rate
     assert manifest["versions"]["ridax"] == ridax.__version__ and manifest["versions"]["jax"] == jax.__version__
 
 
@@ -322,10 +322,10 @@ def test_edited_function_reflex_is_refused_on_resume(tmp_path):
     out = tmp_path / "fn"
     kwargs = dict(seeds=4, steps=5, out=out, progress=False)
     first = ridax.sweep(config(original), **kwargs)
-    stored = json.loads((out / "manifest.json").read_text())["config"]["vehicle"]["reflexes"][1]["fn"]
+    stored = json.loads((out / "manifest.json").read_text())["config"]["vehicle"]["agent"]["reflexes"][1]["fn"]
     assert stored["function"].endswith("test_edited_function_reflex_is_refused_on_resume.<locals>.forward")
     before = digest(out)
-    with pytest.raises(StoreError, match=r"different config.*vehicle\.reflexes\.1\.fn\.code_sha256") as error:
+    with pytest.raises(StoreError, match=r"different config.*vehicle\.agent\.reflexes\.1\.fn\.code_sha256") as error:
         ridax.sweep(config(forward), **kwargs)
     assert "nothing was changed" in str(error.value) and digest(out) == before
     again = ridax.sweep(config(original), **kwargs)  # the same function resumes
@@ -688,3 +688,19 @@ def test_a_task2_sweep_stores_the_legs_outcomes_as_the_run_gives_them(tmp_path):
         assert field in result.fields
         assert np.array_equal(arrays[field][0], np.asarray(getattr(reference, field))), field
     assert (arrays["steps_to_light"][0] >= 0).all()  # 5 legs x 20 steps: every leg ended
+
+
+def test_a_sweep_of_the_old_flat_format_is_refused_by_name_and_still_loads(tmp_path, monkeypatch):
+    """A directory written before the world / agent split (format 1) is not resumed: the error
+    names the change before anything runs, and its arrays still load."""
+    out = tmp_path / "old"
+    config = tasks.task1()
+    with monkeypatch.context() as m:
+        m.setattr(sweep_manifest, "SWEEP_FORMAT", 1)
+        ridax.sweep(config, seeds=4, steps=5, out=out, progress=False)
+    before = sorted((p.name, p.stat().st_mtime_ns) for p in out.rglob("*"))
+    refused = r"format 1, and this ridax writes format 2: .*a world, an agent and a protocol"
+    with pytest.raises(StoreError, match=refused):
+        ridax.sweep(config, seeds=4, steps=5, out=out, progress=False)
+    assert sorted((p.name, p.stat().st_mtime_ns) for p in out.rglob("*")) == before
+    assert ridax.sweep.open_sweep(out).load(["collisions_per_bin"])["collisions_per_bin"].shape[1] == 4

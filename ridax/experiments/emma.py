@@ -32,13 +32,13 @@ from flax import struct
 
 from ridax import _validate
 from ridax.core.types import Proposal
-from ridax.runner.engine import VehicleConfig
+from ridax.runner.engine import Agent, VehicleConfig
 from ridax.learners.base import Forward
 from ridax.worlds.grid.reflexes import CollisionReflex
 from ridax.worlds.grid import arena as arena_lib
 from ridax.worlds.grid.arena import ACTIONS, N_ACTIONS
 from ridax.worlds.grid.sensors import N_LEVELS, N_RING
-from ridax.worlds.grid.world import FLASH, STAY, Predator
+from ridax.worlds.grid.world import FLASH, STAY, GridWorld, Predator
 
 _L, _R = ACTIONS.index("L"), ACTIONS.index("R")
 
@@ -426,9 +426,6 @@ def emma_config(
     suffix = "" if ri else "-no-ri"
     return VehicleConfig(
         name=f"emma-{robot.lower()}{suffix}",
-        arena=layout,
-        learner=Forward(),
-        reflexes=reflexes,
-        start=start,
-        predator=predator,
+        world=GridWorld(layout, start=start, predator=predator),
+        agent=Agent(learner=Forward(), reflexes=reflexes),
     )

@@ -13,7 +13,8 @@ from typing import Callable
 
 from ridax import _validate
 from ridax.worlds.grid import arena as arena_lib
-from ridax.runner.engine import VehicleConfig
+from ridax.runner.engine import Agent, VehicleConfig
+from ridax.worlds.grid.world import GridWorld
 from ridax.runner.protocols import Legs
 from ridax.learners.base import Forward
 from ridax.learners.perceptron import Perceptron
@@ -66,10 +67,8 @@ def task0(
     arena, readings = _inputs(arena, readings, ri=ri)
     return VehicleConfig(
         name="task0" if ri else "task0-no-ri",
-        arena=arena,
-        learner=Forward(),
-        reflexes=(_collision(readings, sustain=sustain),) if ri else (),
-        start=start_of(arena, readings),
+        world=GridWorld(arena, start=start_of(arena, readings)),
+        agent=Agent(learner=Forward(), reflexes=(_collision(readings, sustain=sustain),) if ri else ()),
     )
 
 
@@ -88,11 +87,10 @@ def task1(
     arena, readings = _inputs(arena, readings, ri=ri)
     return VehicleConfig(
         name="task1" if ri else "task1-no-ri",
-        arena=arena,
-        learner=_learner(learner, readings),
-        reflexes=(_collision(readings, sustain=sustain),) if ri else (),
-        start=start_of(arena, readings),
-        blocked_da_move=_blocked(readings),
+        world=GridWorld(arena, start=start_of(arena, readings), blocked_da_move=_blocked(readings)),
+        agent=Agent(
+            learner=_learner(learner, readings), reflexes=(_collision(readings, sustain=sustain),) if ri else ()
+        ),
     )
 
 
@@ -129,17 +127,14 @@ def task2(
     leg_steps = int(readings.leg_cap) if leg_steps is None else leg_steps
     goal_radius = int(readings.goal_radius) if goal_radius is None else goal_radius
     starts = tuple(readings.pose(start) for start in TABLE_7_1_STARTS)
-    base = dict(
-        arena=arena,
-        learner=_learner(learner, readings),
-        da_inputs=("sonar", "light"),
-        protocol=Legs(starts, leg_steps=leg_steps, goal_radius=goal_radius),
-        blocked_da_move=_blocked(readings),
-    )
+    protocol = Legs(starts, leg_steps=leg_steps, goal_radius=goal_radius)
+    world = GridWorld(arena, blocked_da_move=_blocked(readings))  # each leg's start: the protocol's
+    agent = Agent(learner=_learner(learner, readings), da_inputs=("sonar", "light"))
     light_ri = LightSeekingReflex(rank=1, jog=jog or readings.jog, detect=readings.detect)
     if ri:
-        return VehicleConfig(name="task2", reflexes=(light_ri, _collision(readings, rank=2)), **base)
-    return VehicleConfig(name="task2-no-ri", shaping=(light_ri,), **base)
+        agent = agent.replace(reflexes=(light_ri, _collision(readings, rank=2)))
+        return VehicleConfig(name="task2", world=world, agent=agent, protocol=protocol)
+    return VehicleConfig(name="task2-no-ri", world=world, agent=agent.replace(shaping=(light_ri,)), protocol=protocol)
 
 
 #: Task 3 starts from a DA trained this many steps on task 2 (7.6.2).
@@ -186,18 +181,13 @@ def task3(
         if pretrain_steps
         else ()
     )
-    base = dict(
-        arena=arena,
-        learner=learner,
-        da_inputs=("sonar", "light"),
-        start=start,
-        pretrain=pretrain,
-        blocked_da_move=_blocked(readings),
-    )
+    world = GridWorld(arena, start=start, blocked_da_move=_blocked(readings))
+    agent = Agent(learner=learner, da_inputs=("sonar", "light"))
     light_ri = LightAvoidingReflex(rank=1, jog=jog, reinforce=reinforce, detect=readings.detect)
     if ri:
-        return VehicleConfig(name="task3", reflexes=(light_ri, _collision(readings, rank=2)), **base)
-    return VehicleConfig(name="task3-no-ri", shaping=(light_ri,), **base)
+        agent = agent.replace(reflexes=(light_ri, _collision(readings, rank=2)))
+        return VehicleConfig(name="task3", world=world, agent=agent, pretrain=pretrain)
+    return VehicleConfig(name="task3-no-ri", world=world, agent=agent.replace(shaping=(light_ri,)), pretrain=pretrain)
 
 
 #: Task 4 (7.7): the instructor's training, the apprentice's training and performance phases.
@@ -256,12 +246,12 @@ def task4_training(
         teacher = from_policy(learner=lesson.learner, inputs=inputs, rank=1, **blind)
     return VehicleConfig(
         name="task4-training" if taught else "task4-untaught",
-        arena=arena,
-        learner=Perceptron(mode=mode),
-        da_inputs=("sonar_near",),
-        reflexes=(teacher, _collision(readings, rank=2)) if taught else (),
-        start=task4_start(arena, readings),
-        blocked_da_move=_blocked(readings),
+        world=GridWorld(arena, start=task4_start(arena, readings), blocked_da_move=_blocked(readings)),
+        agent=Agent(
+            learner=Perceptron(mode=mode),
+            da_inputs=("sonar_near",),
+            reflexes=(teacher, _collision(readings, rank=2)) if taught else (),
+        ),
     )
 
 
@@ -280,12 +270,11 @@ def task4(
     training = task4_training(arena, teacher_steps, taught=taught, mode=mode, readings=readings)
     return VehicleConfig(
         name="task4" if taught else "task4-untaught",
-        arena=training.arena,
-        learner=training.learner,
-        da_inputs=training.da_inputs,
-        start=task4_start(training.arena, readings),
+        world=training.world.replace(
+            start=task4_start(training.arena, readings), blocked_da_move=_blocked(readings, performance=True)
+        ),
+        agent=Agent(learner=training.learner, da_inputs=training.da_inputs),
         pretrain=((training, training_steps),),
-        blocked_da_move=_blocked(readings, performance=True),
     )
 
 

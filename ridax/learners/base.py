@@ -22,6 +22,7 @@ moves in a :class:`ridax.VehicleConfig`), or the user gives it (``RRNN(n_actions
 from __future__ import annotations
 
 import dataclasses
+from typing import Any
 
 import jax.numpy as jnp
 from flax import struct
@@ -95,3 +96,53 @@ class Forward:
 
     def end_phase(self, params, state):
         return state
+
+
+@dataclasses.dataclass(frozen=True)
+class Tabled:
+    """A discrete learner whose action index picks a row of ``table``: a DA with
+    ``len(table)`` actions for a world whose actions are vectors (the walker's drive commands,
+    float32 [2]). Everything but the action passes through to ``learner``, which is sized to
+    the table (:func:`sized`)."""
+
+    learner: Any
+    table: tuple
+
+    def __post_init__(self):
+        if not self.table:
+            raise ValueError("table: expected at least one action row")
+        object.__setattr__(self, "learner", sized(self.learner, len(self.table)))
+        if n_actions_of(self.learner) != len(self.table):
+            raise ValueError(
+                f"learner.n_actions: {self.learner.n_actions}, but the table has {len(self.table)} actions"
+            )
+
+    @property
+    def name(self) -> str:
+        return self.learner.name
+
+    @property
+    def n_noise(self) -> int:
+        return self.learner.n_noise
+
+    def n_init(self, n_inputs: int) -> int:
+        return self.learner.n_init(n_inputs)
+
+    def params(self):
+        return self.learner.params()
+
+    def init(self, params, n_inputs: int, u_init):
+        return self.learner.init(params, n_inputs, u_init)
+
+    def _row(self, index):
+        return jnp.asarray(self.table, jnp.float32)[index]
+
+    def step(self, params, state, x, reinforcement, u, teacher=None):
+        index, state = self.learner.step(params, state, x, reinforcement, u, teacher)
+        return self._row(index), state
+
+    def act(self, state, x):
+        return self._row(self.learner.act(state, x))
+
+    def end_phase(self, params, state):
+        return self.learner.end_phase(params, state)

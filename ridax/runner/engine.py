@@ -44,12 +44,11 @@ from ridax.runner.devices import arenas_per_chunk, resolve as resolve_devices, s
 from ridax.core import Teacher
 from ridax.runner.protocols import Legs
 from ridax.worlds.grid.reflexes import PolicyReflex
-from ridax.worlds.grid.world import N_REFLEX_ACTIONS, GridWorld, Pose, Predator
+from ridax.worlds.grid.world import BLOCKED_DA_MOVES, N_REFLEX_ACTIONS, GridWorld, Pose  # noqa: F401
 from ridax.learners.base import sized
 from ridax.learners.rrnn import RRNN
 
 RECORDS = ("full", "bins", "telemetry")
-BLOCKED_DA_MOVES = ("stay", "turn", "deflect")
 #: The noise stream of a blocked forward move's head-on deflection (``blocked_da_move="deflect"``).
 STREAM_DEFLECT = 4
 #: DA input kinds and their widths: the sonar and the light ring one-hot (near/middle/far),
@@ -73,92 +72,41 @@ def _same_da(a, b) -> bool:
     return all(getattr(a, n) == getattr(b, n) for n in static)
 
 
+#: A vehicle's flat field names, by the part of the config that holds them (``config.replace``
+#: and the shorthand properties route them: ``config.replace(arena=...)`` changes ``config.world``).
+WORLD_FIELDS = tuple(f.name for f in dataclasses.fields(GridWorld))
+AGENT_FIELDS = ("learner", "reflexes", "shaping", "da_inputs", "collision_reinforcement")
+
+
 @dataclasses.dataclass(frozen=True)
-class VehicleConfig:
-    """A vehicle in an arena: static, hashable, validated on construction.
+class Agent:
+    """What acts in a world: the DA, its RIs, its shaping reflexes, the senses it reads, and what
+    it is told when its own move collides. Static, hashable, validated on construction.
 
     Attributes:
-      name: a label for reports.
-      arena: the layout (:class:`ridax.arena.Arena`).
-      learner: the DA spec (``RRNN()``, ``Forward()``).
+      learner: the DA spec (``RRNN()``, ``Forward()``); its action count is the world's
+        (``VehicleConfig`` sizes a learner whose ``n_actions`` is None).
       reflexes: the RIs, any order; their ``rank`` fields give the precedence.
-      da_inputs: which senses feed the DA, concatenated in this order.
-      start: the start pose (row, col, heading), or None for a random free pose per seed.
-      collision_reinforcement: what the DA receives when its own move collides and no RI
-        took control (the DA-only vehicle learns from collision punishment, 7.4.3).
-      near_max, middle_max: the sonar and light quantiser's bounds in steps (7.2.3: near
-        <= 1 < middle <= 5 < far).
-      rng: "hash" or "threefry" (``ridax.rng``).
-      bin_steps: the width of the metric bins (the thesis plots per 10 steps).
       shaping: reflexes that never take control and only shape the DA's reward: when the DA
         acts and does not collide, the highest-ranked active one's reinforcement reaches it
         (the "simple reinforcement" of the no-RI comparison vehicles, 7.5, 7.6).
-      light: (row, col) of the light source, or None for the map's ``L`` (if any).
-      light_threshold, light_decay: the photo-resistor response (``sensors.photo_response``).
-      near_within: the "near" distance of the binary sonar input group ``sonar_near``.
-      protocol: None, or a :class:`ridax.protocols.Legs` (task 2's successive legs, 7.5.3);
-        ``start`` is then its first start, and the vehicle stops after the last leg.
-      pretrain: ((config, steps), ...) phases the DA is trained on first, inside the same
-        compiled program (task 3 starts from a DA trained 200 steps on task 2, 7.6.2).
-      blocked_da_move: what a DA move into a wall does: "stay" keeps the cell and heading
-        (the vehicle can repeat it forever, 7.4.3), "turn" turns in place as a reflex's blocked
-        turn always does (a blocked F, which has no turn, still keeps the pose), "deflect" turns
-        in place as "turn" does and turns a blocked F one heading unit away from the whisker it
-        touched (head-on: either way with probability 1/2), so that no blocked move leaves the
-        pose as it was (``ridax.readings``, ``blocked_da_move``).
-      predator: None, or a :class:`ridax.worlds.grid.world.Predator`: a moving object that
-        patrols a path of cells (App. B, EMMA III), sensed as ``senses["predator"]``.
-      faults: a tuple of :class:`ridax.faults.Fault`, scheduled inside the compiled run: the DA,
-        an RI or a sensor removed or damaged from a given step (graceful degradation, 1.7
-        claim 3, fig. 3-15).
+      da_inputs: which senses feed the DA, concatenated in this order.
+      collision_reinforcement: what the DA receives when its own move collides and no RI
+        took control (the DA-only vehicle learns from collision punishment, 7.4.3).
     """
 
-    name: str
-    arena: arena_lib.Arena
     learner: Any = dataclasses.field(default_factory=RRNN)
     reflexes: tuple = ()
-    da_inputs: tuple[str, ...] = ("sonar",)
-    start: tuple[int, int, int] | None = (2, 2, 0)
-    collision_reinforcement: float = -1.0
-    near_max: int = 1
-    middle_max: int = 5
-    rng: str = "hash"
-    bin_steps: int = 10
     shaping: tuple = ()
-    light: tuple[int, int] | None = None
-    light_threshold: float = 2.0
-    light_decay: float = 2.0
-    near_within: int = 3
-    protocol: Legs | None = None
-    pretrain: tuple = ()
-    blocked_da_move: str = "stay"
-    predator: Any = None
-    faults: tuple = ()
+    da_inputs: tuple[str, ...] = ("sonar",)
+    collision_reinforcement: float = -1.0
 
     def __post_init__(self):
-        if not isinstance(self.name, str) or not self.name:
-            raise ValueError(f"name: expected a non-empty str (the label in reports), got {self.name!r}")
-        if self.predator is not None:
-            if not isinstance(self.predator, Predator):
-                raise ValueError(
-                    f"predator: expected None or a ridax.worlds.grid.world.Predator, got {type(self.predator).__name__}"
-                )
-            if isinstance(self.arena, arena_lib.Arena):
-                object.__setattr__(self, "predator", self.predator.validated(self.arena))
-        _validate.choice("blocked_da_move", self.blocked_da_move, BLOCKED_DA_MOVES)
-        if not isinstance(self.arena, arena_lib.Arena):
-            raise ValueError(f"arena: expected a ridax.arena.Arena, got {type(self.arena).__name__}")
-        object.__setattr__(self, "learner", sized(self.learner, arena_lib.N_ACTIONS))  # the grid's five moves
-        if not isinstance(self.learner, core.Learner):
+        unsized = dataclasses.is_dataclass(self.learner) and getattr(self.learner, "n_actions", 0) is None
+        if not unsized and not isinstance(self.learner, core.Learner):
             raise ValueError(
                 f"learner: {self.learner!r} is not a learner (it needs name, n_noise, n_init, params, init and step; "
                 "e.g. ridax.learners.RRNN())"
-            )
-        n_actions = getattr(self.learner, "n_actions", arena_lib.N_ACTIONS)
-        if n_actions != arena_lib.N_ACTIONS:
-            raise ValueError(
-                f"learner: {self.learner.name} proposes one of {n_actions} actions, but the grid world has "
-                f"{arena_lib.N_ACTIONS} moves ({', '.join(arena_lib.ACTIONS)}); give it n_actions={arena_lib.N_ACTIONS}"
             )
         if not isinstance(self.reflexes, tuple):
             raise ValueError("reflexes: expected a tuple of reflexes")
@@ -172,11 +120,68 @@ class VehicleConfig:
         for shaper in self.shaping:
             if isinstance(shaper, PolicyReflex):
                 raise ValueError(f"shaping: {shaper.name!r} is a trained-DA RI (from_policy); it can only be a reflex")
-        if self.light is not None:
-            row, col = arena_lib.cells(self.light, 2, "light", "expected (row, col) integers")
-            if not self.arena.is_free(row, col):
-                raise ValueError(f"light: ({row}, {col}) is outside arena {self.arena.name!r} or inside a wall")
-            object.__setattr__(self, "light", (row, col))
+        _validate.number("collision_reinforcement", self.collision_reinforcement, -1e6, 1e6)
+
+    def replace(self, **changes) -> "Agent":
+        return dataclasses.replace(self, **changes)
+
+
+@dataclasses.dataclass(frozen=True)
+class VehicleConfig:
+    """A vehicle: a world, an agent and a protocol. Static, hashable, validated on construction.
+
+        config = VehicleConfig("mine", world=GridWorld(arena, start=(2, 2, 0)), agent=Agent(RRNN()))
+        config.replace(arena=other_map, learner=MLP())   # routed to config.world and config.agent
+
+    Attributes:
+      name: a label for reports.
+      world: the world (:class:`ridax.worlds.grid.world.GridWorld`: the arena, the start, the
+        light, the sensors' settings, a predator, what a blocked DA move does).
+      agent: the :class:`Agent` (the DA, the RIs, the shaping reflexes, the DA's inputs).
+      protocol: None, or a :class:`ridax.protocols.Legs` (task 2's successive legs, 7.5.3): the
+        world's ``start`` is then its first start, and the vehicle stops after the last leg.
+      pretrain: ((config, steps), ...) phases the DA is trained on first, inside the same
+        compiled program (task 3 starts from a DA trained 200 steps on task 2, 7.6.2).
+      faults: a tuple of :class:`ridax.faults.Fault`, scheduled inside the compiled run: the DA,
+        an RI or a sensor removed or damaged from a given step (graceful degradation, 1.7
+        claim 3, fig. 3-15).
+      rng: "hash" or "threefry" (``ridax.rng``).
+      bin_steps: the width of the metric bins (the thesis plots per 10 steps).
+
+    The world's and the agent's fields read through as shorthands: ``config.arena`` is
+    ``config.world.arena``, ``config.learner`` is ``config.agent.learner``, and so on.
+    """
+
+    name: str
+    world: GridWorld
+    agent: Agent = dataclasses.field(default_factory=Agent)
+    protocol: Legs | None = None
+    pretrain: tuple = ()
+    faults: tuple = ()
+    rng: str = "hash"
+    bin_steps: int = 10
+
+    def __post_init__(self):
+        if not isinstance(self.name, str) or not self.name:
+            raise ValueError(f"name: expected a non-empty str (the label in reports), got {self.name!r}")
+        if not isinstance(self.world, GridWorld):
+            raise ValueError(f"world: expected a ridax.worlds.grid.world.GridWorld, got {type(self.world).__name__}")
+        if not isinstance(self.agent, Agent):
+            raise ValueError(f"agent: expected a ridax.engine.Agent, got {type(self.agent).__name__}")
+        learner = sized(self.agent.learner, arena_lib.N_ACTIONS)  # the grid's five moves
+        if learner is not self.agent.learner:
+            object.__setattr__(self, "agent", self.agent.replace(learner=learner))
+        if not isinstance(self.learner, core.Learner):
+            raise ValueError(
+                f"learner: {self.learner!r} is not a learner (it needs name, n_noise, n_init, params, init and step; "
+                "e.g. ridax.learners.RRNN())"
+            )
+        n_actions = getattr(self.learner, "n_actions", arena_lib.N_ACTIONS)
+        if n_actions != arena_lib.N_ACTIONS:
+            raise ValueError(
+                f"learner: {self.learner.name} proposes one of {n_actions} actions, but the grid world has "
+                f"{arena_lib.N_ACTIONS} moves ({', '.join(arena_lib.ACTIONS)}); give it n_actions={arena_lib.N_ACTIONS}"
+            )
         needs_light = (
             "light" in self.da_inputs
             or self.protocol is not None
@@ -186,9 +191,6 @@ class VehicleConfig:
             raise ValueError(
                 f"light: this vehicle needs a light, and arena {self.arena.name!r} has no 'L' and no light was given"
             )
-        _validate.number("light_threshold", self.light_threshold, 0.0, 1e3, lo_open=True)
-        _validate.number("light_decay", self.light_decay, 0.0, 1e3, lo_open=True)
-        _validate.integer("near_within", self.near_within, lo=1)
         if self.protocol is not None:
             if not isinstance(self.protocol, Legs):
                 raise ValueError(
@@ -206,10 +208,10 @@ class VehicleConfig:
                     f"pretrain[{i}]: its DA ({phase[0].learner}, {phase[0].n_inputs} inputs) differs from "
                     "this vehicle's"
                 )
-        if self.protocol is not None:
-            object.__setattr__(self, "start", self.protocol.starts[0])
-        if self.start is not None:
-            object.__setattr__(self, "start", self.arena.validate_pose(self.start, "start"))
+        world = self.world
+        if self.protocol is not None and world.start != self.protocol.starts[0]:
+            world = world.replace(start=self.protocol.starts[0])
+        object.__setattr__(self, "world", _world(world))
         world = self.world
         for field, components in (("reflexes", self.reflexes), ("shaping", self.shaping)):
             checkable = tuple(r for r in components if not isinstance(r, PolicyReflex))  # its state is a trained DA's
@@ -221,18 +223,18 @@ class VehicleConfig:
                 where=field,
                 action_range=(0, N_REFLEX_ACTIONS) if field == "reflexes" else None,
             )
-        _validate.number("collision_reinforcement", self.collision_reinforcement, -1e6, 1e6)
-        _validate.integer("near_max", self.near_max, lo=0)
-        _validate.integer("middle_max", self.middle_max, lo=self.near_max)
         _validate.choice("rng", self.rng, rng.GENERATORS)
         _validate.integer("bin_steps", self.bin_steps, lo=1)
         fault_lib.check_faults(self.faults, [r.name for r in self.reflexes], tuple(world.senses_spec()))
 
     def replace(self, **changes) -> "VehicleConfig":
-        """A copy with ``changes``. A new ``arena`` without a new ``start`` moves a start that was
-        the old map's start cell (its ``S``, or (2, 2)) to the new map's, keeping the heading, so
-        ``task1().replace(arena=my_map)`` starts on my_map's ``S``."""
-        fields = [f.name for f in dataclasses.fields(self)]
+        """A copy with ``changes``: its own fields, or the world's (``arena``, ``start``,
+        ``light``, ...) and the agent's (``learner``, ``reflexes``, ...), routed to them. A new
+        ``arena`` without a new ``start`` moves a start that was the old map's start cell (its
+        ``S``, or (2, 2)) to the new map's, keeping the heading, so ``task1().replace(arena=my_map)``
+        starts on my_map's ``S``."""
+        own = [f.name for f in dataclasses.fields(self)]
+        fields = own + list(WORLD_FIELDS) + list(AGENT_FIELDS)
         unknown = sorted(set(changes) - set(fields))
         if unknown:
             raise ValueError(f"{unknown[0]}: not a field of VehicleConfig (fields: {', '.join(fields)})")
@@ -243,7 +245,30 @@ class VehicleConfig:
         if isinstance(new_arena, arena_lib.Arena) and "start" not in changes and protocol is None:
             if self.start is not None and tuple(self.start[:2]) == self.arena.start_cell:
                 changes["start"] = (*new_arena.start_cell, self.start[2])
+        world = {k: changes.pop(k) for k in WORLD_FIELDS if k in changes}
+        agent = {k: changes.pop(k) for k in AGENT_FIELDS if k in changes}
+        if world:
+            changes["world"] = changes.get("world", self.world).replace(**world)
+        if agent:
+            changes["agent"] = changes.get("agent", self.agent).replace(**agent)
         return dataclasses.replace(self, **changes)
+
+    # The world's and the agent's fields, read through.
+    arena = property(lambda self: self.world.arena)
+    start = property(lambda self: self.world.start)
+    light = property(lambda self: self.world.light)
+    light_threshold = property(lambda self: self.world.light_threshold)
+    light_decay = property(lambda self: self.world.light_decay)
+    near_max = property(lambda self: self.world.near_max)
+    middle_max = property(lambda self: self.world.middle_max)
+    near_within = property(lambda self: self.world.near_within)
+    predator = property(lambda self: self.world.predator)
+    blocked_da_move = property(lambda self: self.world.blocked_da_move)
+    learner = property(lambda self: self.agent.learner)
+    reflexes = property(lambda self: self.agent.reflexes)
+    shaping = property(lambda self: self.agent.shaping)
+    da_inputs = property(lambda self: self.agent.da_inputs)
+    collision_reinforcement = property(lambda self: self.agent.collision_reinforcement)
 
     @property
     def protocol_steps(self) -> int:
@@ -251,23 +276,8 @@ class VehicleConfig:
         return self.protocol.steps if self.protocol is not None else DEFAULT_STEPS
 
     @property
-    def world(self) -> GridWorld:
-        """The grid world this vehicle lives in."""
-        return _world(
-            self.arena,
-            self.start,
-            self.light,
-            self.light_threshold,
-            self.light_decay,
-            self.near_max,
-            self.middle_max,
-            self.near_within,
-            self.predator,
-        )
-
-    @property
     def light_cell(self) -> tuple[int, int] | None:
-        return self.light if self.light is not None else self.arena.light
+        return self.world.light_cell
 
     @property
     def ranked_shaping(self) -> tuple:
@@ -299,8 +309,8 @@ class VehicleConfig:
 
 
 @functools.lru_cache(maxsize=128)
-def _world(*fields) -> GridWorld:
-    return GridWorld(*fields)  # one per distinct world, so its tables are built once
+def _world(world: GridWorld) -> GridWorld:
+    return world  # one instance per distinct world, so its tables are built once
 
 
 @struct.dataclass
@@ -469,14 +479,15 @@ class Result:
         return self.finite & self.valid_actions
 
 
-def make_vehicle(config: VehicleConfig, record_telemetry: bool = False):
+def make_vehicle(config: VehicleConfig):
     """(init, step) pure functions for one vehicle of `config`: the grid world
     (:class:`ridax.worlds.grid.world.GridWorld`) driven by the RIDA core (:mod:`ridax.core`).
 
     init(seed: uint32 [], params, learner=None, reflex_states=None) -> VehicleState
       (learner: a trained DA state; reflex_states: {rank index: state} for trained-DA RIs)
-    step(state, params) -> (VehicleState, StepRecord); ``record_telemetry``: the record carries
-      the step's :class:`Telemetry` too (the same step otherwise).
+    step(state, params) -> (VehicleState, StepRecord): the record carries the step's
+      :class:`Telemetry` too; what a run keeps of it is its record mode's choice (``make_run``'s
+      ``record``), made outside the step (what nothing keeps, XLA does not compute).
     """
     world = config.world
     reflexes, shaping = config.ranked_reflexes, config.ranked_shaping
@@ -630,29 +641,22 @@ def make_vehicle(config: VehicleConfig, record_telemetry: bool = False):
             faults=fault_states,
             invalid_action_at=invalid_action_at.astype(jnp.int32),
         )
+        proposals = decision.proposals
         record = StepRecord(
             collided=collided,
             winner=jnp.where(healthy, winner, -1).astype(jnp.int8),
             reinforcement=jnp.where(healthy, agent.reinforcement, 0.0),
             pose=pose.as_array(),
             overrode=decision.overrode & healthy,
+            telemetry=Telemetry(
+                senses={k: v.astype(jnp.float32) for k, v in senses.items()},
+                whiskers=sensed_probe(decision.da_action)["whiskers"],
+                da_action=jnp.asarray(decision.da_action, jnp.int32),
+                action=jnp.asarray(action, jnp.int32),
+                ri_active=_stacked([p.active for p in proposals], bool),
+                ri_action=_stacked([p.action for p in proposals], jnp.int32),
+            ),
         )
-        if record_telemetry:
-            n_ri = len(reflexes)
-            record = record.replace(
-                telemetry=Telemetry(
-                    senses={k: v.astype(jnp.float32) for k, v in senses.items()},
-                    whiskers=sensed_probe(decision.da_action)["whiskers"],
-                    da_action=jnp.asarray(decision.da_action, jnp.int32),
-                    action=jnp.asarray(action, jnp.int32),
-                    ri_active=jnp.stack([jnp.asarray(p.active, bool) for p in decision.proposals])
-                    if n_ri
-                    else jnp.zeros((0,), bool),
-                    ri_action=jnp.stack([jnp.asarray(p.action, jnp.int32) for p in decision.proposals])
-                    if n_ri
-                    else jnp.zeros((0,), jnp.int32),
-                )
-            )
         if protocol is not None:  # once the protocol is over the vehicle stops: nothing moves, learns or counts
             running = protocol.running(state.protocol)
             new_state = jax.tree.map(lambda new, old: jnp.where(running, new, old), new_state, state)
@@ -666,6 +670,11 @@ def make_vehicle(config: VehicleConfig, record_telemetry: bool = False):
         return new_state, record
 
     return init, step
+
+
+def _stacked(values, dtype):
+    """[len(values)] of ``dtype``; [0] for none (a vehicle without RIs)."""
+    return jnp.stack([jnp.asarray(v, dtype) for v in values]) if values else jnp.zeros((0,), dtype)
 
 
 #: Learner-state leaves of at most this many numbers (a DA's per-step signals: the RRNN's g,
@@ -754,7 +763,7 @@ def make_run_one(config: VehicleConfig, steps: int, record: str = "full"):
     training them, and required for those without ``trained_on``.
     """
     fault_lib.check_schedule(config, steps)
-    init, step = make_vehicle(config, record_telemetry=record == "telemetry")
+    init, step = make_vehicle(config)
     n_components = len(config.reflexes) + 1
     width = config.bin_steps
     n_full, remainder = divmod(steps, width)
@@ -765,6 +774,8 @@ def make_run_one(config: VehicleConfig, steps: int, record: str = "full"):
         # the CPU at 1024-4096 seeds; task-1 results stay bit-identical. Larger unrolls are
         # faster still but let XLA fuse across steps and change the floats' last bits.
         state, records = jax.lax.scan(lambda s, _: step(s, params), state, None, length=length, unroll=2)
+        if record != "telemetry":  # the record mode keeps the per-step read-outs, or not
+            records = records.replace(telemetry=None)
         return check_health(state), (_bin_record(records, n_components), records if keep_steps else None)
 
     def run_one(seed, params: Params, learner_state=None, policy_states=None) -> Result:

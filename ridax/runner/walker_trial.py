@@ -7,8 +7,9 @@ Each control step the driver proposes the two drive commands, the RIs
 (light-seeking rank 1, whiskers rank 2; :mod:`.reflexes`) cascade over them, the core's
 precedence masking (:func:`ridax.core.decide`) picks the command the gait receives, and the
 walker steps. The driver is a simulated person (``TrialSpec.driver="profile"``,
-:mod:`.drivers`), or a RIDA driver (``"rida"``): an RRNN DA (:class:`DriveLearner`) over the
-whiskers, the rangefinders and its place in the lane, run through :func:`ridax.core.rida_step`,
+:mod:`.drivers`), or a RIDA driver (``"rida"``): an RRNN DA over the
+whiskers, the rangefinders and its place in the lane, with one action a drive command of
+:data:`DA_COMMANDS` (:class:`ridax.learners.base.Tabled`), run through :func:`ridax.core.rida_step`,
 whose reinforcement is the winning RI's (-1 while a whisker touches) or, when it drove
 itself, ``progress_reward`` times its speed along the course. Every number of the driver,
 the DA, the RIs, the lights and the start pose is traced (:class:`TrialParams`), so all five
@@ -37,7 +38,7 @@ from flax import struct
 from ridax import core
 from ridax.runner import rng
 from ridax.learners import RRNN, RRNNParams
-from ridax.learners.base import sized
+from ridax.learners.base import Tabled
 from ridax.worlds.walker import drivers
 from ridax.worlds.walker.env import LightParams, WalkerEnv
 from ridax.worlds.walker.reflexes import LightSeekingReflex, LightSeekParams, Readings, WhiskerParams, WhiskerReflex
@@ -52,32 +53,6 @@ DA_COMMANDS = ((-0.3, 1.0), (0.5, 1.0), (1.0, 1.0), (1.0, 0.5), (1.0, -0.3))
 #: Its inputs: whiskers (2), rangefinder closenesses (3), lateral offset in half-widths and
 #: heading error in units of pi (each clipped to [-1, 1]).
 N_DA_INPUTS = 7
-
-
-@dataclasses.dataclass(frozen=True)
-class DriveLearner:
-    """A discrete DA (the RRNN) whose action index picks one of :data:`DA_COMMANDS`: the
-    :class:`ridax.core.Learner` the walker's RIDA driver runs through :func:`ridax.core.rida_step`."""
-
-    learner: RRNN = RRNN()
-    name = "drive"
-
-    @property
-    def n_noise(self) -> int:
-        return self.learner.n_noise
-
-    def n_init(self, n_inputs: int) -> int:
-        return self.learner.n_init(n_inputs)
-
-    def params(self) -> RRNNParams:
-        return self.learner.params()
-
-    def init(self, params, n_inputs: int, u_init):
-        return self.learner.init(params, n_inputs, u_init)
-
-    def step(self, params, state, x, reinforcement, u, teacher=None):
-        index, state = self.learner.step(params, state, x, reinforcement, u, teacher)
-        return jnp.asarray(DA_COMMANDS, jnp.float32)[index], state
 
 
 def da_inputs(env: WalkerEnv, senses: dict):
@@ -163,7 +138,6 @@ class TrialSpec:
                 f"driver_during_override: {self.driver_during_override!r}; expected one of "
                 f"{', '.join(drivers.DURING_OVERRIDE)}"
             )
-        object.__setattr__(self, "learner", sized(self.learner, len(DA_COMMANDS)))  # one action a command
         if self.erratic is None:  # the lapses are a profile driver's; the RIDA driver has none
             object.__setattr__(self, "erratic", "driver" if self.driver == "rida" else "vehicle")
         if self.erratic not in drivers.ERRATIC:
@@ -223,7 +197,7 @@ def make_trial(env: WalkerEnv, spec: TrialSpec = TrialSpec()):
     dt = env.control_dt
     steps = n_steps(env, spec)
     n_obstacles = len(env.scene.obstacle_geoms)
-    learner = DriveLearner(spec.learner)
+    learner = Tabled(spec.learner, DA_COMMANDS)  # the RRNN's action index picks a drive command
     no_noise = tuple(jnp.zeros((0,), jnp.float32) for _ in ris)
 
     def trial(seed, params: TrialParams) -> TrialResult:

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ridax.experiments.sweep.manifest import BIN_FIELDS, EXTRA_FIELDS
+from ridax.experiments.sweep.manifest import BIN_FIELDS, EXTRA_FIELDS, OLDER_FORMATS, SWEEP_FORMAT, SWEEP_KIND
 from ridax.runner.devices import arenas_per_chunk
 
 #: The memory a chunk may use per device (working set estimated as WORKING_FACTOR x the
@@ -81,6 +81,12 @@ def _stored_chunking(out: Path):
         stored = SweepStore.open(out).config
     except StoreError:
         return None  # create_or_open reports it
+    if isinstance(stored, dict) and stored.get("kind") == SWEEP_KIND and stored.get("format") != SWEEP_FORMAT:
+        why = OLDER_FORMATS.get(stored.get("format"), "this ridax does not read it")
+        raise StoreError(
+            f"{out} holds a sweep of format {stored.get('format')!r}, and this ridax writes format {SWEEP_FORMAT}: "
+            f"{why}; sweep into a new directory (its stored arrays still load with ridax.sweep.open_sweep)"
+        )
     layout = stored.get("chunks") if isinstance(stored, dict) else None
     if not isinstance(layout, dict):
         return None

@@ -21,7 +21,14 @@ BIN_FIELDS = ("collisions_per_bin", "control_per_bin", "positive_per_bin", "nega
 #: protocol, and the step each seed's DA went non-finite (-1: never).
 EXTRA_FIELDS = ("steps_to_light", "leg_collisions", "light_found", "nonfinite_at")
 SWEEP_KIND = "ridax.sweep"
-SWEEP_FORMAT = 1
+#: 2: a vehicle is described as its world, agent and protocol (``vehicle.world.arena``,
+#: ``vehicle.agent.learner``); format 1 described the flat fields of ridax 0.x's VehicleConfig.
+SWEEP_FORMAT = 2
+#: Why a sweep of an older format cannot be resumed, by format.
+OLDER_FORMATS = {
+    1: "it was written before a vehicle was split into a world, an agent and a protocol (its vehicle is "
+    "described by the flat fields arena, learner, reflexes, ...), so its config cannot be matched to a new one",
+}
 
 
 #: Values a function's identity includes verbatim (defaults, closure cells, globals it names).

@@ -39,6 +39,8 @@ STAY = arena_lib.N_ACTIONS + REFLEX_ACTIONS.index("STAY")
 FLASH = arena_lib.N_ACTIONS + REFLEX_ACTIONS.index("FLASH")
 #: Actions a reflex may propose: the five moves, then STAY and FLASH (0 .. 6).
 N_REFLEX_ACTIONS = arena_lib.N_ACTIONS + len(REFLEX_ACTIONS)
+#: What a DA move into a wall may do (:attr:`GridWorld.blocked_da_move`).
+BLOCKED_DA_MOVES = ("stay", "turn", "deflect")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -126,8 +128,14 @@ class GridWorld:
 
     arena: the layout; start: (row, col, heading) or None for a free pose drawn per vehicle;
     light: the light cell (None: the map's ``L``, or no light); light_threshold, light_decay:
-    the photo-resistor response; near_max, middle_max: the quantiser's bounds in steps;
-    near_within: the binary "near" units' distance; predator: a :class:`Predator` or None.
+    the photo-resistor response; near_max, middle_max: the quantiser's bounds in steps (7.2.3:
+    near <= 1 < middle <= 5 < far); near_within: the binary "near" units' distance; predator: a
+    :class:`Predator` or None; blocked_da_move: what a DA move into a wall does (one of
+    :data:`BLOCKED_DA_MOVES`): "stay" keeps the cell and heading (the vehicle can repeat it
+    forever, 7.4.3), "turn" turns in place as a reflex's blocked turn always does (a blocked F,
+    which has no turn, still keeps the pose), "deflect" turns in place as "turn" does and turns a
+    blocked F one heading unit away from the whisker it touched (head-on: either way with
+    probability 1/2), so that no blocked move leaves the pose as it was. Validated on construction.
     """
 
     arena: arena_lib.Arena
@@ -139,6 +147,34 @@ class GridWorld:
     middle_max: int = 5
     near_within: int = 3
     predator: Predator | None = None
+    blocked_da_move: str = "stay"
+
+    def __post_init__(self):
+        if self.predator is not None:
+            if not isinstance(self.predator, Predator):
+                raise ValueError(
+                    f"predator: expected None or a ridax.worlds.grid.world.Predator, got {type(self.predator).__name__}"
+                )
+            if isinstance(self.arena, arena_lib.Arena):
+                object.__setattr__(self, "predator", self.predator.validated(self.arena))
+        _validate.choice("blocked_da_move", self.blocked_da_move, BLOCKED_DA_MOVES)
+        if not isinstance(self.arena, arena_lib.Arena):
+            raise ValueError(f"arena: expected a ridax.arena.Arena, got {type(self.arena).__name__}")
+        if self.light is not None:
+            row, col = arena_lib.cells(self.light, 2, "light", "expected (row, col) integers")
+            if not self.arena.is_free(row, col):
+                raise ValueError(f"light: ({row}, {col}) is outside arena {self.arena.name!r} or inside a wall")
+            object.__setattr__(self, "light", (row, col))
+        _validate.number("light_threshold", self.light_threshold, 0.0, 1e3, lo_open=True)
+        _validate.number("light_decay", self.light_decay, 0.0, 1e3, lo_open=True)
+        _validate.integer("near_within", self.near_within, lo=1)
+        if self.start is not None:
+            object.__setattr__(self, "start", self.arena.validate_pose(self.start, "start"))
+        _validate.integer("near_max", self.near_max, lo=0)
+        _validate.integer("middle_max", self.middle_max, lo=self.near_max)
+
+    def replace(self, **changes) -> "GridWorld":
+        return dataclasses.replace(self, **changes)
 
     @property
     def light_cell(self):
