@@ -511,6 +511,19 @@ def test_the_reports_health_lines_name_out_of_range_actions(at_step_runs):
     assert variants["RIDA"].shape[0] == 3 and variants.invalid == {"RIDA": 1} and variants.nonfinite == {"RIDA": 0}
 
 
+def test_a_sweep_stores_invalid_action_at_and_compare_leaves_those_seeds_out(tmp_path, capsys):
+    """A sweep keeps ``invalid_action_at`` beside ``nonfinite_at``; ``compare --sweeps`` and the
+    sweep's summary leave such seeds out, as the runs do (the control: a valid action)."""
+    config = tasks.task1()
+    config = config.replace(reflexes=config.reflexes + (_AtStep(at=4),))
+    grid = {"at_step.action": [9, 2]}
+    swept = ridax.sweep(config, seeds=4, steps=8, grid=grid, out=tmp_path / "s", progress=False)
+    stored = swept.load(["invalid_action_at"])["invalid_action_at"]
+    assert stored.tolist() == [[4] * 4, [-1] * 4]
+    variants = ridax.compare.variants_from_sweeps([tmp_path / "s"])
+    assert variants.invalid == {"task1[at_step.action=9]": 4, "task1[at_step.action=2]": 0}
+
+
 # The public API's bad input by kind: each refused in plain Python, before anything compiles.
 def _T1():
     return tasks.task1()
@@ -630,13 +643,36 @@ NAN = {
     ),
     "stats-proportion": (lambda: ridax.stats.proportion_summary([float("nan")] * 3), r"successes must be bools"),
     "stats-mean_summary": (lambda: ridax.stats.mean_summary([1.0, float("inf")]), r"x contains NaN or inf"),
+    "checkpoint-metadata": (
+        lambda: ridax.checkpoint.save("never.npz", {"w": jnp.zeros(2)}, {"loss": [1.0, float("nan")]}),
+        r"metadata\['loss'\]\[1\]: nan is not JSON; store None or a string",
+    ),
 }
 
 
 @pytest.mark.parametrize("call, words", list(NAN.values()), ids=list(NAN))
-def test_nan_and_inf_are_refused_naming_the_field(no_compiling, call, words):
+def test_nan_and_inf_are_refused_naming_the_field(no_compiling, call, words, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
     with pytest.raises(ValueError, match=words):
         call()
+    assert not list(tmp_path.iterdir())  # nothing written
+
+
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (("a", (1, 2)), r"format_ci: point must be a number or None, got str 'a'"),
+        (([1, 2], (0, 1)), r"format_ci: point must be a number or None, got list"),
+        ((True, (0, 1)), r"format_ci: point must be a number or None, got bool"),
+        ((1.0, "ab"), r"format_ci: ci must be a \(lo, hi\) pair or None, got 'ab'"),
+        ((1.0, (0, 1, 2)), r"format_ci: ci must be a \(lo, hi\) pair or None"),
+        ((1.0, (0, "x")), r"format_ci: ci\[1\] must be a number or None"),
+    ],
+)
+def test_format_ci_names_what_is_not_a_number(args, words):
+    with pytest.raises(TypeError, match=words):
+        ridax.stats.format_ci(*args)
+    assert ridax.stats.format_ci(jnp.float32(1.5), (np.float32(0.5), None)) == "1.50 [0.50, -]"  # the control
 
 
 EMPTY = {

@@ -978,17 +978,16 @@ def cmd_sweep(args) -> int:
     from ridax.experiments.stats import mean_ci
 
     totals = result.totals()
-    finite = (
-        result.load(["nonfinite_at"])["nonfinite_at"] < 0
-        if "nonfinite_at" in result.fields
-        else (np.ones(totals.shape, bool))
-    )
+    healthy = np.ones(totals.shape, bool)  # a DA gone NaN or inf, or an action out of range: left out
+    for field in ("nonfinite_at", "invalid_action_at"):
+        if field in result.fields:
+            healthy &= result.load([field])[field] < 0
     print(
         f"ridax sweep {args.task}: {seeds} seeds x {steps} steps x {len(result.points)} grid point(s) "
         f"in {result.directory}"
     )
-    print(f"{'grid point':<48} collisions/100 steps [95% CI]   non-finite DAs (left out)")
-    for point, total, ok in zip(result.points, totals, finite):
+    print(f"{'grid point':<48} collisions/100 steps [95% CI]   left out (non-finite DA, invalid action)")
+    for point, total, ok in zip(result.points, totals, healthy):
         label = ", ".join(f"{k}={v}" for k, v in point.items()) or "(defaults)"
         if ok.sum() == 0:
             print(f"{label:<48} {'-':>24}   {int((~ok).sum())} of {ok.size}: all")

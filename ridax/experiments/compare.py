@@ -731,10 +731,9 @@ def variants_from_sweeps(dirs) -> dict[str, np.ndarray]:
         )
     for d, result in results:
         counts = result.load(["collisions_per_bin"])["collisions_per_bin"]
-        finite = (
-            result.load(["nonfinite_at"])["nonfinite_at"] < 0
-            if "nonfinite_at" in result.fields
-            else np.ones(counts.shape[:2], bool)
+        finite, valid = (
+            result.load([field])[field] < 0 if field in result.fields else np.ones(counts.shape[:2], bool)
+            for field in ("nonfinite_at", "invalid_action_at")
         )
         if counts.ndim != 3 or counts.shape[0] != len(result.points):
             raise ValueError(
@@ -759,5 +758,5 @@ def variants_from_sweeps(dirs) -> dict[str, np.ndarray]:
                     f"sweep {d}: variant {label!r} appears twice (the same task, faults and grid point in an earlier "
                     "sweep); compare sweeps that differ in their vehicle or grid"
                 )
-            out.add(label, np.asarray(counts[g], dtype=np.int64), finite[g])
+            out.add(label, np.asarray(counts[g], dtype=np.int64), finite[g], valid[g])
     return out

@@ -170,6 +170,17 @@ def format_ci(point, ci, digits: int = 2, width: int = 0, n: int | None = None) 
     "-" for a missing number, "inf"/"nan" as such; ``ci=None`` (every seed the same,
     :func:`mean_summary`): ``point (all n equal)``. The one formatter of every table."""
 
+    def checked(x, name):
+        if x is not None and (isinstance(x, (str, bytes)) or np.ndim(x) != 0 or np.asarray(x).dtype.kind not in "iuf"):
+            raise TypeError(f"format_ci: {name} must be a number or None, got {type(x).__name__} {x!r}")
+        return x
+
+    point = checked(point, "point")
+    if ci is not None:
+        if isinstance(ci, (str, bytes)) or not hasattr(ci, "__len__") or len(ci) != 2:
+            raise TypeError(f"format_ci: ci must be a (lo, hi) pair or None, got {ci!r}")
+        ci = (checked(ci[0], "ci[0]"), checked(ci[1], "ci[1]"))
+
     def number(x, w=width):
         if x is None:
             return "-".rjust(w)

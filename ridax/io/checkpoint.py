@@ -14,6 +14,7 @@ on load; legacy ``PRNGKey`` uint32 arrays are plain arrays.
 
 from __future__ import annotations
 
+import math
 import os
 from pathlib import Path
 from typing import Any
@@ -71,6 +72,7 @@ def save(path: str | os.PathLike, tree: Any, metadata: dict) -> Path:
         meta = json_normalize(metadata)
     except (TypeError, ValueError) as e:
         raise CheckpointError(f"metadata is not JSON-serialisable: {e}") from e
+    _check_strict(meta, "metadata")
     items, _ = _flatten(tree)
     arrays: dict[str, np.ndarray] = {}
     prng_keys: dict[str, str] = {}
@@ -92,6 +94,16 @@ def save(path: str | os.PathLike, tree: Any, metadata: dict) -> Path:
         return write_npz(path, arrays, header)
     except ValueError as e:  # e.g. object arrays
         raise CheckpointError(f"cannot save checkpoint to {path}: {e}") from e
+
+
+def _check_strict(value, where: str) -> None:
+    """CheckpointError naming the key of a NaN or inf in ``value``: the header is strict JSON
+    (another reader would refuse it), and a NaN never equals itself on load's ``expect``."""
+    if isinstance(value, float) and not math.isfinite(value):
+        raise CheckpointError(f"{where}: {value} is not JSON; store None or a string in its place")
+    items = value.items() if isinstance(value, dict) else enumerate(value) if isinstance(value, list) else ()
+    for key, item in items:
+        _check_strict(item, f"{where}[{key!r}]")
 
 
 def _check_expect(path: Path, meta: dict, expect: dict | None) -> None:

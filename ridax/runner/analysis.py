@@ -36,6 +36,7 @@ DIMS = {
     "leg_collisions": ("leg",),
     "light_found": ("leg",),
     "nonfinite_at": (),
+    "invalid_action_at": (),
 }
 
 

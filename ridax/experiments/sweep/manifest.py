@@ -18,8 +18,9 @@ from ridax.runner.params import grid_points
 #: Per-bin arrays of a Result, stored for every sweep.
 BIN_FIELDS = ("collisions_per_bin", "control_per_bin", "positive_per_bin", "negative_per_bin", "overrides_per_bin")
 #: Per-seed outcome arrays, stored when the run returns them: the per-leg arrays of a legs
-#: protocol, and the step each seed's DA went non-finite (-1: never).
-EXTRA_FIELDS = ("steps_to_light", "leg_collisions", "light_found", "nonfinite_at")
+#: protocol, the step each seed's DA went non-finite, and the step an action outside the world's
+#: range first reached its actuators (-1: never).
+EXTRA_FIELDS = ("steps_to_light", "leg_collisions", "light_found", "nonfinite_at", "invalid_action_at")
 SWEEP_KIND = "ridax.sweep"
 #: 2: a vehicle is described as its world, agent and protocol (``vehicle.world.arena``,
 #: ``vehicle.agent.learner``); format 1 described the flat fields of ridax 0.x's VehicleConfig.
