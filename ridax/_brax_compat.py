@@ -8,7 +8,7 @@ ridax relies on jax 0.10's numerics (the bit-exact fixtures of tests/test_fixtur
 :func:`install` puts back an equivalent, :func:`device_put_replicated`, built on
 ``jax.device_put`` with a sharding over the devices, and only where jax lacks the function.
 Importing this module installs it (:mod:`ridax.worlds.walker.env` and
-:mod:`ridax.brax_wrappers` import it before brax). It also imports ``mujoco.mjx`` with its
+:mod:`ridax.wrappers.brax_reflex` import it before brax). It also imports ``mujoco.mjx`` with its
 stdout silenced: mjx prints "Failed to import warp" when the optional GPU backend is absent
 (always, on a CPU install), which would land in our commands' output.
 

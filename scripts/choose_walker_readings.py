@@ -2,7 +2,7 @@
 
     python scripts/choose_walker_readings.py --seeds-per-driver 4 --first-seed 5000
 
-The objective (``ridax.worlds.walker.experiment.objective``): the mean, over strategies 1-5 and
+The objective (``ridax.experiments.walker.objective``): the mean, over strategies 1-5 and
 the three metrics (whisker contacts, collisions, time), of |log((1 + ridax's mean) / (1 + the
 thesis's mean))| (strategy 1's whisker contacts, which the thesis does not give, sit out), plus
 the share of the thesis's ordering claims (``experiment.ordering``, 5.3.5-5.3.6) that fail on

@@ -189,6 +189,25 @@ def test_vector_actions_keep_their_shape_and_dtype_under_vmap():
         (jnp.int32(1), [Proposal(0.2, 3, -1.0)], r"proposals\[0\].active: expected a bool, got float"),
         (jnp.int32(1), [Proposal(True, 3, jnp.zeros(2))], r"proposals\[0\].reinforcement: expected shape \[\]"),
         (jnp.int32(1), [(True,)], r"proposals\[0\]: expected a Proposal"),
+        (jnp.int32(1), [(True, 3)], r"proposals\[0\]: expected a Proposal"),
+        (jnp.int32(1), [(True, 3, -1.0, False, 0)], r"proposals\[0\]: expected a Proposal"),
+        # the index named is the proposal's own (0-based), here the second one
+        (jnp.int32(1), [Proposal(True, 3, -1.0), (True, 3)], r"proposals\[1\]: expected a Proposal"),
+        (
+            jnp.int32(1),
+            [Proposal(True, 3, -1.0), Proposal(True, 3, jnp.zeros(2))],
+            r"proposals\[1\].reinforcement: expected shape \[\]",
+        ),
+        (
+            jnp.int32(1),
+            [Proposal(True, 3, -1.0), Proposal(True, 3, "high")],
+            r"proposals\[1\].reinforcement: expected a number",
+        ),
+        (
+            jnp.int32(1),
+            [Proposal(True, 3, -1.0), Proposal(True, 3, -1.0, "x")],
+            r"proposals\[1\].preempts: expected a bool",
+        ),
     ],
 )
 def test_arbitrate_refuses_proposals_that_do_not_fit_the_da_action(da_action, proposals, match):
@@ -199,3 +218,5 @@ def test_arbitrate_refuses_proposals_that_do_not_fit_the_da_action(da_action, pr
 def test_arbitrate_takes_python_scalars_of_the_right_kind():
     arb = arbitrate(jnp.int32(1), [Proposal(True, 3, -1.0)])
     assert int(arb.action) == 3 and float(arb.reinforcement) == -1.0 and int(arb.winner) == 1
+    plain = arbitrate(jnp.int32(1), [(True, 3, -1.0), (True, 4, -0.5, False)])  # plain 3- and 4-tuples
+    assert int(plain.action) == 4 and float(plain.reinforcement) == -0.5 and int(plain.winner) == 2

@@ -1,5 +1,5 @@
 """Brax's own clients on the walker: ``ppo.train`` and ``sac.train`` train :class:`WalkerEnv`
-(through :mod:`ridax.brax_compat`), the walker runs under brax's training wrappers (the reward
+(through :mod:`ridax._brax_compat`), the walker runs under brax's training wrappers (the reward
 right after an auto-reset, the metrics, clipping, the cheap sizes), and
 :class:`ridax.BraxReflexWrapper` puts the whisker RI in front of a brax policy.
 

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
+import re
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -134,3 +137,69 @@ def test_vehicle_config_refuses_a_reflex_whose_actions_do_not_fit_the_grid():
     vector = from_function("vector", 3, lambda p, s, b, u: Proposal(jnp.bool_(True), jnp.zeros(2), jnp.float32(0)))
     with pytest.raises(ValueError, match="reflex 'vector'"):
         ridax.run(ridax.tasks.task1().replace(reflexes=(CollisionReflex(), vector)), seeds=2, steps=5)
+
+
+def _decided(winner: int, preempts: tuple):
+    """A Decision won by RI ``winner`` (0: the DA) over RIs that preempt as given."""
+    proposals = tuple(Proposal(jnp.bool_(True), jnp.int32(0), jnp.float32(-1.0), jnp.bool_(p)) for p in preempts)
+    zero = jnp.int32(0)
+    return core.Decision(zero, zero, jnp.float32(0.0), jnp.int32(winner), jnp.bool_(False), proposals, ())
+
+
+@pytest.mark.parametrize(
+    "winner, preempts, touched, expected",
+    [
+        (0, (False, False), (True, True), False),  # the DA acted: its own move is the world's to count
+        (1, (False, False), (True, False), True),  # RI_1 replaced the DA's move, which touched
+        (1, (False, False), (False, True), False),  # ... which did not touch (RI_2's below did)
+        (2, (False, False), (False, True), True),  # RI_2 replaced RI_1's move, which touched
+        (2, (False, False), (True, False), False),
+        (2, (False, True), (False, True), False),  # RI_2 preempted: the move below was never tried
+        (1, (True, False), (True, True), False),
+    ],
+)
+def test_tried_below_counts_the_replaced_move_that_touched(winner, preempts, touched, expected):
+    decision = _decided(winner, preempts)
+    assert bool(core.tried_below(decision, jnp.asarray(touched))) is expected
+
+
+@dataclasses.dataclass(frozen=True)
+class _Ranked:
+    """A reflex of any rank, constant proposal ``action`` (None: it passes ``below`` on)."""
+
+    rank: object = 1
+    name: str = "r"
+    n_noise: int = 0
+    action: object = None
+
+    def params(self):
+        return ()
+
+    def init(self):
+        return jnp.int32(0)
+
+    def propose(self, params, state, senses, below, u):
+        action = below if self.action is None else jax.tree.map(jnp.int32, self.action)
+        return Proposal(jnp.bool_(True), action, jnp.float32(0.0)), state
+
+
+@pytest.mark.parametrize("rank", [True, 0, -1, 1.5, "1"])
+def test_check_ranks_refuses_what_is_not_a_positive_int(rank):
+    with pytest.raises(ValueError, match=rf"reflex 'r' has rank {re.escape(repr(rank))}; ranks are positive integers"):
+        core.check_ranks((_Ranked(rank),))
+    core.check_ranks((_Ranked(1), _Ranked(7, name="s")))  # the control
+
+
+@pytest.mark.parametrize("action, refused", [(-1, True), (0, False), (4, False), (5, True)])
+def test_check_actions_refuses_a_constant_action_outside_the_range(action, refused):
+    """(lo, hi) = (0, 5): the edges belong (0, 4) or not (-1, 5), for a scalar action and for
+    the second leaf of a pair (so the check reads the action's leaves, not active's or R's)."""
+    scalar, pair = jax.ShapeDtypeStruct((), jnp.int32), (jax.ShapeDtypeStruct((), jnp.int32),) * 2
+    for spec, constant in ((scalar, action), (pair, (2, action))):
+        call = lambda: core.check_actions((_Ranked(action=constant),), {}, spec, action_range=(0, 5))  # noqa: E731
+        if refused:
+            with pytest.raises(ValueError, match=rf"reflex 'r' always proposes action {action}, outside .* 0..4"):
+                call()
+        else:
+            call()
+    core.check_actions((_Ranked(),), {}, scalar, action_range=(0, 5))  # a traced action: the engine's to check

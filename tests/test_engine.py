@@ -367,7 +367,7 @@ def test_many_seeds_run_in_cache_sized_chunks_by_default(monkeypatch):
 
 
 def test_params_with_numpy_leaves_reuse_the_compiled_program():
-    """A params pytree of NumPy leaves (as ``ridax.sweep.grid.set_param`` gives) runs through the
+    """A params pytree of NumPy leaves (as ``ridax.runner.params.set_param`` gives) runs through the
     program compiled for ``config.params()``'s jax arrays, not a second one."""
     from ridax.runner.params import set_param
 

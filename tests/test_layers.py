@@ -113,17 +113,11 @@ def test_no_import_cycle():
     assert not found, "\n".join(" <-> ".join(c) for c in found)
 
 
-def test_the_rules_catch_a_wrong_way_import(tmp_path, monkeypatch):
+def test_the_rules_catch_a_wrong_way_import(monkeypatch):
     """The control: a learner that imports the grid world, and a cycle, are found."""
-    real = graph()
-    fake = {k: set(v) for k, v in real.items()}
+    fake = {k: set(v) for k, v in graph().items()}
     fake["ridax.learners.rrnn"].add("ridax.worlds.grid.arena")
     fake["ridax.runner.rng"].add("ridax.runner.engine")
-    monkeypatch.setattr(__import__(__name__), "graph", lambda: fake, raising=False)
-    globals_graph = globals()["graph"]
-    globals()["graph"] = lambda: fake
-    try:
-        assert "a learner imports a world or the runner: ridax.learners.rrnn -> ridax.worlds.grid.arena" in violations()
-        assert any("ridax.runner.rng" in c and "ridax.runner.engine" in c for c in cycles())
-    finally:
-        globals()["graph"] = globals_graph
+    monkeypatch.setitem(globals(), "graph", lambda: fake)
+    assert "a learner imports a world or the runner: ridax.learners.rrnn -> ridax.worlds.grid.arena" in violations()
+    assert any("ridax.runner.rng" in c and "ridax.runner.engine" in c for c in cycles())

@@ -52,10 +52,10 @@ and ``overrides_per_bin`` [g, n, B, p + 1], ``positive_per_bin`` and ``negative_
 
 This package is callable: ``ridax.sweep(...)`` is :func:`sweep`.
 
-Layout: :mod:`~ridax.sweep.grid` (hyperparameter names, grids), :mod:`~ridax.sweep.manifest`
-(what the manifest records), :mod:`~ridax.sweep.chunking` (chunk sizes and layout),
-:mod:`~ridax.sweep.result` (:class:`SweepResult`, :func:`open_sweep`),
-:mod:`~ridax.sweep.progress` (the progress bar) and :mod:`~ridax.sweep.run` (:func:`sweep`).
+Layout: :mod:`.manifest` (what the manifest records), :mod:`.chunking` (chunk sizes and
+layout), :mod:`.result` (:class:`SweepResult`, :func:`open_sweep`) and :mod:`.run`
+(:func:`sweep`); the hyperparameter names and grids are the runner's
+(:mod:`ridax.runner.params`), and so is the progress bar (:mod:`ridax.runner.progress`).
 """
 
 import sys

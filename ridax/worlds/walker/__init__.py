@@ -9,8 +9,10 @@
 - :mod:`.reflexes`: the whisker RI (strategies 1-5, sustain in seconds) and the
   light-seeking RI, as :class:`ridax.core.Reflex` components over the drive commands.
 - :mod:`.drivers`: stochastic lane-following drivers (four profiles).
-- :mod:`.trial`, :mod:`.experiment`: the trials of Tables 5-1 to 5-5 and their statistics.
-- :mod:`ridax.brax_compat`: what brax's trainers need from jax that jax 0.10 dropped, installed
+- The trials are the runner's (:mod:`ridax.runner.walker_trial`), Tables 5-1 to 5-5 and their
+  statistics the experiments' (:mod:`ridax.experiments.walker`), ``ridax walker ...`` the
+  CLI's (:mod:`ridax.cli.walker`): a world imports no runner.
+- :mod:`ridax._brax_compat`: what brax's trainers need from jax that jax 0.10 dropped, installed
   when :mod:`.env` is imported.
 """
 

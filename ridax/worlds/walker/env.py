@@ -24,7 +24,7 @@ them over an episode.
 
 Brax's trainers (``brax.training.agents.ppo.train`` and the others) run it as it is:
 ``observation_size`` and ``action_size`` are constants, and importing this package puts back
-the ``jax.device_put_replicated`` they call (:mod:`ridax.brax_compat`). Brax's
+the ``jax.device_put_replicated`` they call (:mod:`ridax._brax_compat`). Brax's
 ``AutoResetWrapper`` ends an episode by swapping the reset's pipeline state and observation
 back in and leaves ``state.info`` alone; ``step`` and :meth:`~WalkerEnv.senses` then read the
 reset's readings (``info["walker_reset"]``, picked whenever the pipeline state's time is 0),
