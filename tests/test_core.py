@@ -195,7 +195,7 @@ def test_check_actions_refuses_a_constant_action_outside_the_range(action, refus
     """(lo, hi) = (0, 5): the edges belong (0, 4) or not (-1, 5), for a scalar action and for
     the second leaf of a pair (so the check reads the action's leaves, not active's or R's)."""
     scalar, pair = jax.ShapeDtypeStruct((), jnp.int32), (jax.ShapeDtypeStruct((), jnp.int32),) * 2
-    for spec, constant in ((scalar, action), (pair, (2, action))):
+    for spec, constant in ((scalar, action), (pair, (2, action)), (pair, (action, 2))):
         call = lambda: core.check_actions((_Ranked(action=constant),), {}, spec, action_range=(0, 5))  # noqa: E731
         if refused:
             with pytest.raises(ValueError, match=rf"reflex 'r' always proposes action {action}, outside .* 0..4"):
@@ -203,3 +203,25 @@ def test_check_actions_refuses_a_constant_action_outside_the_range(action, refus
         else:
             call()
     core.check_actions((_Ranked(),), {}, scalar, action_range=(0, 5))  # a traced action: the engine's to check
+
+
+def test_check_ranks_refuses_two_reflexes_of_one_name():
+    with pytest.raises(ValueError, match=r"two components are named 'c'; names must be unique"):
+        core.check_ranks((_Ranked(1, name="c"), _Ranked(2, name="c"), _Ranked(3, name="d")))
+
+
+def test_check_actions_refuses_an_action_of_the_right_shape_and_the_wrong_kind():
+    """A float action for a world of int actions (same structure, same shape) is refused."""
+    floating = from_function(
+        "floating", 1, lambda p, s, b, u: Proposal(jnp.bool_(True), jnp.float32(2), jnp.float32(0))
+    )
+    with pytest.raises(ValueError, match="reflex 'floating' proposes actions"):
+        core.check_actions((floating,), {}, jax.ShapeDtypeStruct((), jnp.int32))
+    core.check_actions((_Ranked(),), {}, jax.ShapeDtypeStruct((), jnp.int32))  # the control
+
+
+def test_a_fresh_rida_state_has_nothing_pending():
+    """No reinforcement, no teacher: the teacher's action is -1 in the world's action layout."""
+    state = core.init_state(jnp.zeros(3), (jnp.int32(0),), action_like=(jnp.int32(0), jnp.zeros(2)))
+    assert float(state.reinforcement) == 0.0 and not bool(state.teacher.taught)
+    assert [np.asarray(a).tolist() for a in state.teacher.action] == [-1, [-1.0, -1.0]]

@@ -1,0 +1,5 @@
+import sys
+
+from ridax.cli.app import main
+
+sys.exit(main())

@@ -1,0 +1,1 @@
+"""Pictures: learning curves and comparisons (:mod:`.plots`), playback GIFs (:mod:`.playback`)."""

@@ -1,0 +1,343 @@
+"""The grid world (7.2): an arena, a pose, the vehicle's sensors and its moves.
+
+The world's pieces as pure functions of arrays, for the RIDA vehicle (``ridax.engine``) and
+for :class:`ridax.ArenaEnv` alike:
+
+    pose = world.start(u)                  the configured start, or a free pose drawn from u
+    senses = world.sense(pose, objects)    {"sonar", "sonar_near", "light", "light_intensity", ...}
+    world.probe(pose)(action)              {"whiskers": bool [2]}: the contacts a move would make
+    pose', blocked = world.move(pose, action, turn_if_blocked)
+    objects' = world.advance(objects, pose, action, pose')   the moving objects' step
+
+Actions are int32 indices into ``ACTIONS`` (L, LF, F, RF, R) and, for reflexes only,
+:data:`REFLEX_ACTIONS`: ``STAY`` (5, the motors stop) and ``FLASH`` (6, stay and fire the
+flash, App. B's EMMA III); a DA chooses among the five moves.
+
+World features are data. A map's ``H`` cells are a shadow (App. B, EMMA I), sensed as
+``senses["shadow"]`` (bool []) by a world whose map has them. A :class:`Predator` (EMMA III's
+cat) patrols a path of cells; its position is the world's small state (``objects``, None
+without one), sensed as ``senses["predator"]`` (bool []: it touches the vehicle).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from flax import struct
+
+from ridax import _validate
+from ridax.worlds.grid import arena as arena_lib, sensors
+
+
+#: Actions only a reflex proposes, after the five moves: the vehicle keeps its pose.
+REFLEX_ACTIONS = ("STAY", "FLASH")
+STAY = arena_lib.N_ACTIONS + REFLEX_ACTIONS.index("STAY")
+FLASH = arena_lib.N_ACTIONS + REFLEX_ACTIONS.index("FLASH")
+#: Actions a reflex may propose: the five moves, then STAY and FLASH (0 .. 6).
+N_REFLEX_ACTIONS = arena_lib.N_ACTIONS + len(REFLEX_ACTIONS)
+#: What a DA move into a wall may do (:attr:`GridWorld.blocked_da_move`).
+BLOCKED_DA_MOVES = ("stay", "turn", "deflect")
+
+
+@dataclasses.dataclass(frozen=True)
+class Predator:
+    """A predator as data (App. B, EMMA III: a cat that attacks the vehicle).
+
+    path: ((row, col), ...) free cells it patrols, one cell per step, each next to the one
+      before (one of its 8 neighbours); after the last cell it steps back onto the first if
+      that is next to it (a loop), else it walks the path back (a beat).
+    away: steps it stays off the arena once a flash drives it off; it then comes back where
+      it left. start: the index of its first cell on the path.
+
+    While it touches the vehicle (on or next to its cell) it stays to attack; otherwise it
+    walks on. It blocks nothing: the vehicle's sensors other than the contacts miss it.
+    """
+
+    path: tuple
+    away: int = 100
+    start: int = 0
+
+    def __post_init__(self):
+        if not isinstance(self.path, (tuple, list)) or not self.path:
+            raise ValueError(f"predator.path: expected a non-empty tuple of (row, col) cells, got {self.path!r}")
+        path = tuple(
+            arena_lib.cells(cell, 2, f"predator.path[{i}]", "expected (row, col) integers")
+            for i, cell in enumerate(self.path)
+        )
+        for i in range(1, len(path)):
+            (r0, c0), (r1, c1) = path[i - 1], path[i]
+            if max(abs(r1 - r0), abs(c1 - c0)) != 1:
+                raise ValueError(
+                    f"predator.path[{i}]: ({r1}, {c1}) is not next to ({r0}, {c0}), the cell before it; "
+                    "the predator moves one cell per step"
+                )
+        object.__setattr__(self, "path", path)
+        _validate.integer("predator.away", self.away, lo=1, hi=10**9)
+        _validate.integer("predator.start", self.start, lo=0, hi=len(path) - 1)
+
+    def validated(self, arena: arena_lib.Arena) -> "Predator":
+        """This predator, its cells checked against ``arena``; ValueError names the cell."""
+        for i, (row, col) in enumerate(self.path):
+            if not arena.is_free(row, col):
+                raise ValueError(f"predator.path[{i}]: ({row}, {col}) is outside arena {arena.name!r} or inside a wall")
+        return self
+
+    @property
+    def lap(self) -> np.ndarray:
+        """int32 [N, 2]: the cells of one lap, in the order walked (a beat walks back)."""
+        path = list(self.path)
+        (r0, c0), (r1, c1) = path[0], path[-1]
+        loop = len(path) > 2 and max(abs(r1 - r0), abs(c1 - c0)) == 1
+        if not loop and len(path) > 1:
+            path += path[-2:0:-1]
+        return np.array(path, np.int32).reshape(-1, 2)
+
+
+@struct.dataclass
+class PredatorState:
+    """The predator's part of the world state (all int32 [])."""
+
+    phase: jnp.ndarray  # its index on the lap
+    away: jnp.ndarray  # steps until it comes back (0: it is in the arena)
+    contacts: jnp.ndarray  # steps so far on which it touched the vehicle
+    flashes: jnp.ndarray  # times a flash drove it off
+
+
+@struct.dataclass
+class Pose:
+    row: jnp.ndarray  # int32 []
+    col: jnp.ndarray  # int32 []
+    heading: jnp.ndarray  # int32 [], 0..7, 45 degrees apart
+
+    def as_array(self):
+        """int8 [3]: (row, col, heading)."""
+        return jnp.stack([self.row, self.col, self.heading]).astype(jnp.int8)
+
+
+#: The DA input groups a grid world offers, and their widths.
+INPUTS = sensors.INPUT_SIZES
+
+
+@dataclasses.dataclass(frozen=True)
+class GridWorld:
+    """A grid world: static and hashable. The tables it senses from are built once, on first use.
+
+    arena: the layout; start: (row, col, heading) or None for a free pose drawn per vehicle;
+    light: the light cell (None: the map's ``L``, or no light); light_threshold, light_decay:
+    the photo-resistor response; near_max, middle_max: the quantiser's bounds in steps (7.2.3:
+    near <= 1 < middle <= 5 < far); near_within: the binary "near" units' distance; predator: a
+    :class:`Predator` or None; blocked_da_move: what a DA move into a wall does (one of
+    :data:`BLOCKED_DA_MOVES`): "stay" keeps the cell and heading (the vehicle can repeat it
+    forever, 7.4.3), "turn" turns in place as a reflex's blocked turn always does (a blocked F,
+    which has no turn, still keeps the pose), "deflect" turns in place as "turn" does and turns a
+    blocked F one heading unit away from the whisker it touched (head-on: either way with
+    probability 1/2), so that no blocked move leaves the pose as it was. Validated on construction.
+    """
+
+    arena: arena_lib.Arena
+    start: tuple | None = None
+    light: tuple | None = None
+    light_threshold: float = 2.0
+    light_decay: float = 2.0
+    near_max: int = 1
+    middle_max: int = 5
+    near_within: int = 3
+    predator: Predator | None = None
+    blocked_da_move: str = "stay"
+
+    def __post_init__(self):
+        if self.predator is not None:
+            if not isinstance(self.predator, Predator):
+                raise ValueError(
+                    f"predator: expected None or a ridax.worlds.grid.world.Predator, got {type(self.predator).__name__}"
+                )
+            if isinstance(self.arena, arena_lib.Arena):
+                object.__setattr__(self, "predator", self.predator.validated(self.arena))
+        _validate.choice("blocked_da_move", self.blocked_da_move, BLOCKED_DA_MOVES)
+        if not isinstance(self.arena, arena_lib.Arena):
+            raise ValueError(f"arena: expected a ridax.arena.Arena, got {type(self.arena).__name__}")
+        if self.light is not None:
+            row, col = arena_lib.cells(self.light, 2, "light", "expected (row, col) integers")
+            if not self.arena.is_free(row, col):
+                raise ValueError(f"light: ({row}, {col}) is outside arena {self.arena.name!r} or inside a wall")
+            object.__setattr__(self, "light", (row, col))
+        _validate.number("light_threshold", self.light_threshold, 0.0, 1e3, lo_open=True)
+        _validate.number("light_decay", self.light_decay, 0.0, 1e3, lo_open=True)
+        _validate.integer("near_within", self.near_within, lo=1)
+        if self.start is not None:
+            object.__setattr__(self, "start", self.arena.validate_pose(self.start, "start"))
+        _validate.integer("near_max", self.near_max, lo=0)
+        _validate.integer("middle_max", self.middle_max, lo=self.near_max)
+
+    def replace(self, **changes) -> "GridWorld":
+        return dataclasses.replace(self, **changes)
+
+    @property
+    def light_cell(self):
+        return self.light if self.light is not None else self.arena.light
+
+    def senses_spec(self) -> dict:
+        """The shapes and dtypes of :meth:`sense` and :meth:`probe`'s readings (no tables built)."""
+        f32 = lambda n: jax.ShapeDtypeStruct((n,), jnp.float32)  # noqa: E731
+        spec = {
+            "sonar": f32(INPUTS["sonar"]),
+            "sonar_near": f32(INPUTS["sonar_near"]),
+            "whiskers": jax.ShapeDtypeStruct((2,), jnp.bool_),
+        }
+        if self.light_cell is not None:
+            spec.update(light=f32(INPUTS["light"]), light_intensity=f32(sensors.N_RING))
+        if self.arena.shadow:
+            spec["shadow"] = jax.ShapeDtypeStruct((), jnp.bool_)
+        if self.predator is not None:
+            spec["predator"] = jax.ShapeDtypeStruct((), jnp.bool_)
+        return spec
+
+    @property
+    def action_spec(self):
+        return jax.ShapeDtypeStruct((), jnp.int32)
+
+    @functools.cached_property
+    def _host_tables(self) -> dict:
+        """NumPy tables (kept on the host: a cached device array would leak out of a trace)."""
+        tables = self.arena.tables
+        out = dict(
+            blocked=tables.blocked,
+            sonar_levels=sensors.sonar_levels(tables, self.near_max, self.middle_max),
+            sonar_near=sensors.near_binary(tables, self.near_within),
+            free_poses=free_poses(self.arena),
+        )
+        if self.light_cell is not None:
+            intensity = sensors.light_intensity(
+                self.arena.walls, self.light_cell, self.light_threshold, self.light_decay
+            )
+            out["light_intensity"] = intensity
+            out["light_levels"] = sensors.light_levels(
+                intensity, self.near_max, self.middle_max, self.light_threshold, self.light_decay
+            )
+        if self.arena.shadow:
+            out["shadow"] = sensors.shadow_cells(self.arena.shape, self.arena.shadow)
+        if self.predator is not None:
+            out["predator_lap"] = self.predator.validated(self.arena).lap
+        return out
+
+    @property
+    def _tables(self) -> dict:
+        return {name: jnp.asarray(table) for name, table in self._host_tables.items()}
+
+    @property
+    def blocked(self):
+        """bool [H, W, 8]: a move from (row, col) along heading would enter a wall."""
+        return jnp.asarray(self._host_tables["blocked"])
+
+    def start_pose(self, u) -> Pose:
+        """The configured start, or the free pose indexed by u (a uniform [0, 1) scalar)."""
+        if self.start is None:
+            poses = self._tables["free_poses"]
+            index = jnp.minimum((u * poses.shape[0]).astype(jnp.int32), poses.shape[0] - 1)
+            return Pose(row=poses[index, 0], col=poses[index, 1], heading=poses[index, 2])
+        row, col, heading = (jnp.int32(v) for v in self.start)
+        return Pose(row=row, col=col, heading=heading)
+
+    def sense(self, pose: Pose, objects=None) -> dict:
+        """The action-independent readings at a pose (``sensors``); ``objects``: the moving
+        objects' state (:meth:`init_objects`), needed when the world has any."""
+        t = self._tables
+        senses = {
+            "sonar": sensors.sonar(t["sonar_levels"], pose.row, pose.col, pose.heading),
+            "sonar_near": t["sonar_near"][pose.row, pose.col, pose.heading],
+        }
+        if self.light_cell is not None:
+            senses["light"] = sensors.one_hot_levels(t["light_levels"][pose.row, pose.col, pose.heading])
+            senses["light_intensity"] = t["light_intensity"][pose.row, pose.col, pose.heading]
+        if self.arena.shadow:
+            senses["shadow"] = t["shadow"][pose.row, pose.col]
+        if self.predator is not None:
+            if objects is None:
+                raise ValueError("objects: this world has a predator; pass its state (world.init_objects())")
+            senses["predator"] = self.touching(objects, pose)
+        return senses
+
+    def probe(self, pose: Pose):
+        """``probe(action) -> {"whiskers": bool [2]}``: the whiskers tested against a move
+        (a reflex's STAY or FLASH moves nothing and touches nothing)."""
+
+        def whiskers(action):
+            action = jnp.asarray(action, jnp.int32)
+            still = action >= arena_lib.N_ACTIONS
+            move = jnp.where(still, arena_lib.FORWARD, action)
+            return {"whiskers": sensors.whiskers(self.blocked, pose.row, pose.col, pose.heading, move) & ~still}
+
+        return whiskers
+
+    def move(self, pose: Pose, action, turn_if_blocked=False):
+        """(pose', blocked): a blocked move keeps the cell, and the heading unless turn_if_blocked;
+        STAY and FLASH keep the pose."""
+        action = jnp.asarray(action, jnp.int32)
+        still = action >= arena_lib.N_ACTIONS
+        row, col, heading, blocked = arena_lib.move(
+            self.blocked,
+            pose.row,
+            pose.col,
+            pose.heading,
+            jnp.where(still, arena_lib.FORWARD, action),
+            turn_if_blocked=turn_if_blocked,
+        )
+        moved = Pose(row=row, col=col, heading=heading)
+        return jax.tree.map(lambda old, new: jnp.where(still, old, new), pose, moved), blocked & ~still
+
+    @staticmethod
+    def valid_action(action, by_reflex):
+        """bool []: ``action`` is one this world takes: a move (0 .. 4) from the DA, or also STAY
+        and FLASH (5, 6) from a reflex (``by_reflex``, bool []). Anything else (a user's reflex
+        proposing 9, or -1) is not one: the engine does not take it (``invalid_action_at``)."""
+        action = jnp.asarray(action, jnp.int32)
+        return (action >= 0) & (action < jnp.where(by_reflex, N_REFLEX_ACTIONS, arena_lib.N_ACTIONS))
+
+    def init_objects(self):
+        """The moving objects' first state: a :class:`PredatorState`, or None without one."""
+        if self.predator is None:
+            return None
+        zero = jnp.int32(0)
+        return PredatorState(phase=jnp.int32(self.predator.start), away=zero, contacts=zero, flashes=zero)
+
+    def predator_cell(self, objects: PredatorState):
+        """int32 [2]: the predator's (row, col) (where it will come back while it is away)."""
+        return jnp.asarray(self._host_tables["predator_lap"])[objects.phase]
+
+    def touching(self, objects: PredatorState, pose: Pose):
+        """bool []: the predator is in the arena and on or next to the vehicle's cell."""
+        cell = self.predator_cell(objects)
+        return (objects.away == 0) & sensors.touching(pose.row, pose.col, cell[0], cell[1])
+
+    def advance(self, objects, pose: Pose, action, new_pose: Pose):
+        """The moving objects' step, once the vehicle has moved from ``pose`` to ``new_pose``
+        by ``action``. The predator counts a contact when it touched the vehicle at ``pose``
+        (what the vehicle sensed); a FLASH then drives it off for ``away`` steps. Else it stays
+        to attack while it touches the vehicle at ``new_pose``, and walks on when it does not."""
+        if objects is None:
+            return None
+        lap_length = self.predator.lap.shape[0]
+        sensed = self.touching(objects, pose)
+        flashed = sensed & (jnp.asarray(action, jnp.int32) == FLASH)
+        present = (objects.away == 0) & ~flashed
+        walks = present & ~self.touching(objects, new_pose)
+        return PredatorState(
+            phase=jnp.where(walks, (objects.phase + 1) % lap_length, objects.phase).astype(jnp.int32),
+            away=jnp.where(flashed, self.predator.away, jnp.maximum(objects.away - 1, 0)).astype(jnp.int32),
+            contacts=objects.contacts + sensed.astype(jnp.int32),
+            flashes=objects.flashes + flashed.astype(jnp.int32),
+        )
+
+    def inputs(self, senses: dict, names) -> jnp.ndarray:
+        """float32 [n]: the named input groups of ``senses``, concatenated."""
+        return jnp.concatenate([senses[name] for name in names])
+
+
+def free_poses(arena: arena_lib.Arena) -> np.ndarray:
+    """int32 [F, 3]: every (row, col, heading) on a free cell."""
+    cells = np.argwhere(~arena.walls)
+    return np.array([(r, c, h) for r, c in cells for h in range(arena_lib.N_HEADINGS)], np.int32).reshape(-1, 3)
