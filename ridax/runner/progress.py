@@ -1,4 +1,4 @@
-"""The sweep's progress bar."""
+"""The progress bar of ``ridax.run(progress=True)`` and of sweeps: seeds done, vehicle-steps per second."""
 
 from __future__ import annotations
 
