@@ -323,3 +323,13 @@ def test_a_tabled_learner_acts_with_the_rows_of_its_table():
     assert np.array_equal(np.asarray(tabled.act(state, x)), np.asarray(table[int(tabled.learner.act(state, x))]))
     with pytest.raises(ValueError, match=r"learner.n_actions: 5, but the table has 3 actions"):
         Tabled(RRNN(n_actions=5), table)
+
+
+def test_forward_goes_forward_and_consumes_no_randomness():
+    """Task 0's DA: the grid world's F every step, no weights, no noise, no learning."""
+    forward = Forward()
+    state = forward.init(forward.params(), 15, jnp.zeros(0))
+    action, after = forward.step(forward.params(), state, jnp.zeros(15), jnp.float32(-1.0), jnp.zeros(0))
+    assert int(action) == int(forward.act(after, jnp.zeros(15))) == ridax.arena.FORWARD == 2
+    assert forward.n_noise == 0 and forward.n_init(15) == 0 and forward.end_phase(forward.params(), after) is after
+    assert int(Forward(action=0).act(state, jnp.zeros(15))) == 0

@@ -178,3 +178,83 @@ def test_a_brax_env_is_refused_in_one_line():
 
     with pytest.raises(ValueError, match="is a brax Env .*wraps gymnax-protocol envs"):
         ridax.ReflexWrapper(envs.get_environment("fast"), ())
+
+
+class _DuckBrax:
+    """A brax-shaped env that is not brax's class: sizes, and no gymnax default_params."""
+
+    observation_size, action_size = 3, 1
+
+    def reset(self, rng):
+        return None
+
+    def step(self, state, action):
+        return state
+
+
+def test_a_brax_shaped_env_is_refused_by_shape_and_a_gymnax_one_with_sizes_is_taken(cartpole):
+    with pytest.raises(ValueError, match=r"env: _DuckBrax is a brax Env .* use ridax.BraxReflexWrapper"):
+        ridax.ReflexWrapper(_DuckBrax(), ())
+    env, _ = cartpole
+
+    class Sized(type(env)):  # a gymnax env that also has brax-like sizes: still gymnax
+        observation_size, action_size = 4, 1
+
+    ridax.ReflexWrapper(Sized(), (_balance(),))
+
+
+def test_the_wrapper_copies_and_pickles_without_recursing(cartpole):
+    import copy
+    import pickle
+
+    env, _ = cartpole
+    wrapped = ridax.ReflexWrapper(env, ())
+    assert copy.deepcopy(wrapped).reward == "env"
+    assert pickle.loads(pickle.dumps(wrapped)).reward == "env"
+    assert not hasattr(wrapped, "__array_priority__")  # a dunder is never looked up on the base env
+
+
+class _Ends:
+    """A gymnax-1.1-shaped env that terminates or truncates at step ``at`` (its state counts steps)."""
+
+    def __init__(self, how: str, at: int = 3):
+        self.how, self.at = how, at
+
+    default_params = None
+
+    def action_space(self, params=None):
+        return gymnax.environments.spaces.Discrete(2)
+
+    def reset(self, key, params=None):
+        return jnp.zeros(1), jnp.int32(0)
+
+    def step(self, key, state, action, params=None):
+        t = state + 1
+        end = t == self.at
+        terminated, truncated = (end, jnp.bool_(False)) if self.how == "terminated" else (jnp.bool_(False), end)
+        return jnp.zeros(1), jnp.where(end, 0, t), jnp.float32(0.0), terminated, truncated, {}
+
+
+@pytest.mark.parametrize("how", ["terminated", "truncated"])
+def test_either_end_of_an_episode_restarts_the_reflexes(how):
+    """Terminated or truncated, the reflexes' states restart with the episode (gymnax 1.1's two flags)."""
+
+    class Counter:
+        name, rank, n_noise = "counter", 1, 0
+
+        def params(self):
+            return {}
+
+        def init(self):
+            return jnp.int32(0)
+
+        def propose(self, params, state, senses, below, u):
+            return Proposal(jnp.bool_(False), below, jnp.float32(0.0)), state + 1
+
+    wrapped = ridax.ReflexWrapper(_Ends(how), (Counter(),))
+    obs, state = wrapped.reset(jax.random.key(0))
+    counts = []
+    for _ in range(5):
+        obs, state, *_ = wrapped.step(jax.random.key(1), state, jnp.int32(0))
+        counts.append(int(state.reflexes[0]))
+    assert counts == [1, 2, 0, 1, 2]  # the episode ended at its third step
