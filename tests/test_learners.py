@@ -333,3 +333,13 @@ def test_forward_goes_forward_and_consumes_no_randomness():
     assert int(action) == int(forward.act(after, jnp.zeros(15))) == ridax.arena.FORWARD == 2
     assert forward.n_noise == 0 and forward.n_init(15) == 0 and forward.end_phase(forward.params(), after) is after
     assert int(Forward(action=0).act(state, jnp.zeros(15))) == 0
+
+
+@pytest.mark.parametrize("n, ok", [(0, False), (1, True), (4096, True), (4097, False), (2.5, False), (True, False)])
+def test_a_learners_action_count_is_a_count(n, ok):
+    for cls in (RRNN, Perceptron, MLP, ARP):
+        if ok:
+            assert cls(n_actions=n).n_actions == n
+        else:
+            with pytest.raises(ValueError, match=r"learner.n_actions"):
+                cls(n_actions=n)

@@ -212,6 +212,7 @@ def test_the_wrapper_copies_and_pickles_without_recursing(cartpole):
     assert copy.deepcopy(wrapped).reward == "env"
     assert pickle.loads(pickle.dumps(wrapped)).reward == "env"
     assert not hasattr(wrapped, "__array_priority__")  # a dunder is never looked up on the base env
+    assert wrapped.num_actions == env.num_actions and wrapped.name == env.name  # the rest is the base env's
 
 
 class _Ends:
