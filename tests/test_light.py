@@ -125,3 +125,43 @@ def test_a_light_inside_a_wall_is_refused():
 def test_a_leg_start_outside_the_arena_is_refused():
     with pytest.raises(ValueError, match="legs"):
         ridax.tasks.task2().replace(protocol=ridax.protocols.Legs(((3, 2, 7), (12, 2, 0))))
+
+
+def _at(row, col, heading=0):
+    from ridax.worlds.grid.world import Pose
+
+    return Pose(row=jnp.int32(row), col=jnp.int32(col), heading=jnp.int32(heading))
+
+
+@pytest.mark.parametrize("starts", [(), [(0, 0, 0)], "abc"])
+def test_legs_need_a_non_empty_tuple_of_starts(starts):
+    with pytest.raises(ValueError, match=r"legs.starts: expected a non-empty tuple"):
+        ridax.protocols.Legs(starts)
+
+
+def test_a_leg_ends_on_the_light_or_at_its_cap_and_the_protocol_after_the_last():
+    """Legs.advance, step by step: on the light cell (goal_radius 0) the leg ends with its step
+    count and the vehicle moves to the next start; next to it (distance 1) it does not; a leg
+    that never finds it ends at its cap as not found; after the last leg the protocol stops."""
+    legs = ridax.protocols.Legs(((1, 1, 0), (2, 3, 4)), leg_steps=3)
+    assert legs.steps == 6 and ridax.protocols.Legs(((1, 1, 0),)).leg_steps == 400  # the default cap
+    assert ridax.protocols.Legs(((1, 1, 0),), leg_steps=1).steps == 1
+    light = (5, 6)
+    state = legs.init()
+    state, pose = legs.advance(state, _at(5, 5), jnp.bool_(True), light)  # next to the light: no
+    assert int(state.leg) == 0 and int(state.leg_t) == 1 and state.leg_collisions.tolist() == [1, 0]
+    state, pose = legs.advance(state, _at(5, 6), jnp.bool_(False), light)  # on it, at step 2
+    assert int(state.leg) == 1 and int(state.leg_t) == 0 and bool(legs.running(state))
+    assert state.steps_to_light.tolist() == [2, -1] and state.light_found.tolist() == [True, False]
+    assert (int(pose.row), int(pose.col), int(pose.heading)) == (2, 3, 4)  # placed at the next start
+    for step in range(1, 4):  # leg 2 never finds the light: its cap of 3 steps ends it
+        state, pose = legs.advance(state, _at(0, 0), jnp.bool_(False), light)
+        assert bool(legs.running(state)) is (step < 3)
+    assert state.steps_to_light.tolist() == [2, 3] and state.light_found.tolist() == [True, False]
+    assert int(state.leg) == 2 and (int(pose.row), int(pose.col), int(pose.heading)) == (0, 0, 0)  # no next start
+    state, pose = legs.advance(state, _at(5, 6), jnp.bool_(True), light)  # over: nothing counts or moves
+    assert int(state.leg) == 2 and state.leg_collisions.tolist() == [1, 0] and state.steps_to_light.tolist() == [2, 3]
+    assert (int(pose.row), int(pose.col), int(pose.heading)) == (5, 6, 0)
+    near = ridax.protocols.Legs(((1, 1, 0),), leg_steps=3, goal_radius=1)
+    assert near.advance(near.init(), _at(5, 5), jnp.bool_(False), light)[0].light_found.tolist() == [True]
+    assert near.advance(near.init(), _at(4, 4), jnp.bool_(False), light)[0].light_found.tolist() == [False]
