@@ -1,5 +1,0 @@
-import sys
-
-from ridax.cli.app import main
-
-sys.exit(main())

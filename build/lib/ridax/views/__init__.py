@@ -1,1 +1,0 @@
-"""Pictures: learning curves and comparisons (:mod:`.plots`), playback GIFs (:mod:`.playback`)."""
