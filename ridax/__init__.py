@@ -1,6 +1,6 @@
 """ridax: the Reflexive Instructor with Deliberate Apprentice architecture in JAX.
 
-Every public name is imported on first use (PEP 562), so ``import ridax.stats`` or
+Every public name is imported on first use (PEP 562), so ``import ridax.experiments.stats`` or
 ``ridax --help`` does not load jax, brax or mujoco; ``from ridax import run`` and
 ``ridax.tasks.task1()`` work as usual.
 """

@@ -278,7 +278,7 @@ print("exit", code)
 
 @pytest.mark.parametrize("argv", [["--help"], ["run", "task1", "--seeds", "2", "--steps", "10"]])
 def test_the_grid_runs_with_brax_and_mujoco_blocked(argv, tmp_path):
-    """``ridax --help``, ``ridax run task1`` and ``import ridax.stats`` never import brax or
+    """``ridax --help``, ``ridax run task1`` and ``import ridax.experiments.stats`` never import brax or
     MuJoCo: the walker is imported when it is used."""
     out = subprocess.run([sys.executable, "-c", _BLOCKED, *argv], capture_output=True, text=True, cwd=tmp_path)
     assert out.stdout.strip().splitlines()[-1] == "exit 0", out.stderr[-2000:]

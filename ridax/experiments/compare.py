@@ -1,6 +1,6 @@
 """Compare the learning speed of two or more vehicle variants over many seeds.
 
-    from ridax.compare import compare_variants, variants_from_run, format_table
+    from ridax.experiments.compare import compare_variants, variants_from_run, format_table
     variants = variants_from_run(["task1", "task1-no-ri", "task0"], seeds=1000, steps=100)
     report = compare_variants(variants, out_dir="results/compare")
     print(format_table(report))

@@ -44,7 +44,7 @@ from ridax.runner.devices import arenas_per_chunk, resolve as resolve_devices, s
 from ridax.core import Teacher
 from ridax.runner.protocols import Legs
 from ridax.worlds.grid.reflexes import PolicyReflex
-from ridax.worlds.grid.world import BLOCKED_DA_MOVES, N_REFLEX_ACTIONS, GridWorld, Pose  # noqa: F401
+from ridax.worlds.grid.world import N_REFLEX_ACTIONS, GridWorld, Pose
 from ridax.learners.base import sized
 from ridax.learners.rrnn import RRNN
 
@@ -70,6 +70,14 @@ def _same_da(a, b) -> bool:
     traced = {f.name for f in dataclasses.fields(a.params())} if dataclasses.is_dataclass(a.params()) else set()
     static = [f.name for f in dataclasses.fields(a) if f.name not in traced]
     return all(getattr(a, n) == getattr(b, n) for n in static)
+
+
+def _check_learner(learner) -> None:
+    if not isinstance(learner, core.Learner):
+        raise ValueError(
+            f"learner: {learner!r} is not a learner (it needs name, n_noise, n_init, params, init and step; "
+            "e.g. ridax.learners.RRNN())"
+        )
 
 
 #: A vehicle's flat field names, by the part of the config that holds them (``config.replace``
@@ -103,11 +111,8 @@ class Agent:
 
     def __post_init__(self):
         unsized = dataclasses.is_dataclass(self.learner) and getattr(self.learner, "n_actions", 0) is None
-        if not unsized and not isinstance(self.learner, core.Learner):
-            raise ValueError(
-                f"learner: {self.learner!r} is not a learner (it needs name, n_noise, n_init, params, init and step; "
-                "e.g. ridax.learners.RRNN())"
-            )
+        if not unsized:  # an unsized one is checked once the vehicle sizes it
+            _check_learner(self.learner)
         if not isinstance(self.reflexes, tuple):
             raise ValueError("reflexes: expected a tuple of reflexes")
         if not self.da_inputs or any(name not in DA_INPUTS for name in self.da_inputs):
@@ -171,11 +176,7 @@ class VehicleConfig:
         learner = sized(self.agent.learner, arena_lib.N_ACTIONS)  # the grid's five moves
         if learner is not self.agent.learner:
             object.__setattr__(self, "agent", self.agent.replace(learner=learner))
-        if not isinstance(self.learner, core.Learner):
-            raise ValueError(
-                f"learner: {self.learner!r} is not a learner (it needs name, n_noise, n_init, params, init and step; "
-                "e.g. ridax.learners.RRNN())"
-            )
+        _check_learner(self.learner)
         n_actions = getattr(self.learner, "n_actions", arena_lib.N_ACTIONS)
         if n_actions != arena_lib.N_ACTIONS:
             raise ValueError(
@@ -348,7 +349,7 @@ class StepRecord:
     reinforcement: jnp.ndarray  # float32 []
     pose: jnp.ndarray  # int8 [3], (row, col, heading) after the step
     overrode: jnp.ndarray  # bool [], the winner's action differs from the DA's
-    telemetry: Any = None  # with record="telemetry": :class:`Telemetry` of this step
+    telemetry: Any = None  # :class:`Telemetry` of this step (kept by a run with record="telemetry")
 
 
 @struct.dataclass
@@ -769,13 +770,16 @@ def make_run_one(config: VehicleConfig, steps: int, record: str = "full"):
     n_full, remainder = divmod(steps, width)
     keep_steps = record in ("full", "telemetry")
 
+    def recorded(state, params):
+        state, record_ = step(state, params)
+        # the record mode keeps the per-step read-outs, or drops them inside the scan
+        return state, record_ if record == "telemetry" else record_.replace(telemetry=None)
+
     def run_bin(state, params, length):
         # unroll=2: two steps per loop iteration, 10-14 % less CPU time per task-1 step on
         # the CPU at 1024-4096 seeds; task-1 results stay bit-identical. Larger unrolls are
         # faster still but let XLA fuse across steps and change the floats' last bits.
-        state, records = jax.lax.scan(lambda s, _: step(s, params), state, None, length=length, unroll=2)
-        if record != "telemetry":  # the record mode keeps the per-step read-outs, or not
-            records = records.replace(telemetry=None)
+        state, records = jax.lax.scan(lambda s, _: recorded(s, params), state, None, length=length, unroll=2)
         return check_health(state), (_bin_record(records, n_components), records if keep_steps else None)
 
     def run_one(seed, params: Params, learner_state=None, policy_states=None) -> Result:
