@@ -34,11 +34,12 @@ def _compiled(config, steps):
     def one(seed, start):
         state = init(seed, params)
         given = start[0] >= 0  # else the config's start (a random free pose per seed)
-        state = state.replace(
+        world = state.world.replace(
             row=jnp.where(given, start[0], state.row),
             col=jnp.where(given, start[1], state.col),
             heading=jnp.where(given, start[2], state.heading),
         )
+        state = state.replace(world=world)
         return jax.lax.scan(lambda s, _: (step(s, params)[0],) * 2, state, None, length=steps)[1]
 
     return engine.jit(jax.vmap(one))
@@ -93,7 +94,7 @@ def test_features_are_data_and_absent_worlds_are_unchanged():
     def readings():
         objects = world.init_objects()
         touched, shaded, far = pose(0, 1, 4), pose(3, 2, 0), pose(11, 0, 0)  # the cat starts at (1, 1)
-        moves = [world.move(touched, jnp.int32(a)) for a in (STAY, FLASH)]
+        moves = [world.move_pose(touched, jnp.int32(a)) for a in (STAY, FLASH)]
         return dict(
             touched=world.sense(touched, objects),
             shaded=world.sense(shaded, objects),
@@ -230,12 +231,12 @@ def emma_iii():
 def test_emma_iii_flash_drives_the_predator_off(emma_iii):
     config, result = emma_iii
     without = ridax.run(emma.emma_config("III", ri=False), seeds=SEEDS, steps=STEPS, record="full")
-    contacts, base = np.asarray(result.final.world.contacts), np.asarray(without.final.world.contacts)
+    contacts, base = np.asarray(result.final.world.objects.contacts), np.asarray(without.final.world.objects.contacts)
     assert mannwhitneyu(base, contacts, alternative="greater").pvalue < ALPHA
     assert np.median(base) >= 3 * max(np.median(contacts), 1)
     # the flash is the highest RI: every touch is answered by a flash, and the cat leaves
-    np.testing.assert_array_equal(np.asarray(result.final.world.flashes), contacts)
-    assert (np.asarray(without.final.world.flashes) == 0).all()
+    np.testing.assert_array_equal(np.asarray(result.final.world.objects.flashes), contacts)
+    assert (np.asarray(without.final.world.objects.flashes) == 0).all()
 
 
 def test_emma_runs_are_deterministic(emma_iii):

@@ -20,6 +20,7 @@ from ridax.core.step import (
     init_state,
     reinforce,
     rida_step,
+    belows,
     tried_below,
 )
 from ridax.core.types import KnownDivergence, Learner, Proposal, Reflex, Teacher
@@ -43,6 +44,7 @@ __all__ = [
     "inhibitions",
     "reinforce",
     "rida_step",
+    "belows",
     "tried_below",
     "select",
 ]

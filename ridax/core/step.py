@@ -115,6 +115,15 @@ def decide(
     ), states
 
 
+def belows(decision: Decision) -> list:
+    """The action each RI saw from below, by rank: phi_DA for RI_1, then what the RIs beneath left."""
+    below, out = decision.da_action, []
+    for proposal in decision.proposals:
+        out.append(below)
+        below = select(proposal.active, proposal.action, below)
+    return out
+
+
 def tried_below(decision: Decision, touched):
     """bool []: the winning RI replaced an action that was tried and made contact.
 

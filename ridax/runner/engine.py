@@ -37,6 +37,7 @@ import numpy as np
 from flax import struct
 
 from ridax import _validate, core
+from ridax.worlds import base as world_protocol
 from ridax.runner import faults as fault_lib
 from ridax.runner import rng
 from ridax.worlds.grid import arena as arena_lib, sensors
@@ -44,13 +45,11 @@ from ridax.runner.devices import arenas_per_chunk, resolve as resolve_devices, s
 from ridax.core import Teacher
 from ridax.runner.protocols import Legs
 from ridax.worlds.grid.reflexes import PolicyReflex
-from ridax.worlds.grid.world import N_REFLEX_ACTIONS, GridWorld, Pose
+from ridax.worlds.grid.world import GridWorld
 from ridax.learners.base import sized
 from ridax.learners.rrnn import RRNN
 
 RECORDS = ("full", "bins", "telemetry")
-#: The noise stream of a blocked forward move's head-on deflection (``blocked_da_move="deflect"``).
-STREAM_DEFLECT = 4
 #: DA input kinds and their widths: the sonar and the light ring one-hot (near/middle/far),
 #: and the sonar's binary "wall within near_within steps" units of vehicle 4 (App. D).
 DA_INPUTS = sensors.INPUT_SIZES
@@ -115,8 +114,12 @@ class Agent:
             _check_learner(self.learner)
         if not isinstance(self.reflexes, tuple):
             raise ValueError("reflexes: expected a tuple of reflexes")
-        if not self.da_inputs or any(name not in DA_INPUTS for name in self.da_inputs):
-            raise ValueError(f"da_inputs: {self.da_inputs!r}; each must be one of {sorted(DA_INPUTS)}")
+        if (
+            not isinstance(self.da_inputs, tuple)
+            or not self.da_inputs
+            or not all(isinstance(n, str) for n in self.da_inputs)
+        ):
+            raise ValueError(f"da_inputs: {self.da_inputs!r}; expected a non-empty tuple of sense names")
         twice = sorted({name for name in self.da_inputs if list(self.da_inputs).count(name) > 1})
         if twice:
             raise ValueError(f"da_inputs: {twice[0]!r} is given twice; the DA would read the same sense twice")
@@ -169,35 +172,34 @@ class VehicleConfig:
     def __post_init__(self):
         if not isinstance(self.name, str) or not self.name:
             raise ValueError(f"name: expected a non-empty str (the label in reports), got {self.name!r}")
-        if not isinstance(self.world, GridWorld):
-            raise ValueError(f"world: expected a ridax.worlds.grid.world.GridWorld, got {type(self.world).__name__}")
+        lacks = world_protocol.missing(self.world)
+        if lacks:
+            raise ValueError(
+                f"world: a {type(self.world).__name__} is not a world the runner can run (it lacks "
+                f"{', '.join(lacks)}; see ridax.worlds.base), e.g. a ridax.GridWorld"
+            )
         if not isinstance(self.agent, Agent):
             raise ValueError(f"agent: expected a ridax.engine.Agent, got {type(self.agent).__name__}")
-        learner = sized(self.agent.learner, arena_lib.N_ACTIONS)  # the grid's five moves
-        if learner is not self.agent.learner:
-            object.__setattr__(self, "agent", self.agent.replace(learner=learner))
+        world = self.world
+        n_world = world.n_actions
+        if n_world is not None:
+            learner = sized(self.agent.learner, n_world)  # e.g. the grid's five moves
+            if learner is not self.agent.learner:
+                object.__setattr__(self, "agent", self.agent.replace(learner=learner))
         _check_learner(self.learner)
-        n_actions = getattr(self.learner, "n_actions", arena_lib.N_ACTIONS)
-        if n_actions != arena_lib.N_ACTIONS:
+        n_actions = getattr(self.learner, "n_actions", n_world)
+        if n_world is not None and n_actions != n_world:
+            moves = f" ({', '.join(arena_lib.ACTIONS)})" if isinstance(world, GridWorld) else ""
             raise ValueError(
-                f"learner: {self.learner.name} proposes one of {n_actions} actions, but the grid world has "
-                f"{arena_lib.N_ACTIONS} moves ({', '.join(arena_lib.ACTIONS)}); give it n_actions={arena_lib.N_ACTIONS}"
+                f"learner: {self.learner.name} proposes one of {n_actions} actions, but the {world.name} world has "
+                f"{n_world} moves{moves}; give it n_actions={n_world}"
             )
-        needs_light = (
-            "light" in self.da_inputs
-            or self.protocol is not None
-            or any(getattr(r, "needs_light", False) for r in self.reflexes + self.shaping)
-        )
-        if needs_light and self.light_cell is None:
-            raise ValueError(
-                f"light: this vehicle needs a light, and arena {self.arena.name!r} has no 'L' and no light was given"
-            )
-        if self.protocol is not None:
-            if not isinstance(self.protocol, Legs):
-                raise ValueError(
-                    f"protocol: expected None or a ridax.protocols.Legs, got {type(self.protocol).__name__}"
-                )
-            object.__setattr__(self, "protocol", self.protocol.validated(self.arena))
+        unknown = [name for name in self.da_inputs if name not in world.input_sizes]
+        if unknown:
+            raise ValueError(f"da_inputs: {unknown[0]!r}; each must be one of {sorted(world.input_sizes)}")
+        if self.protocol is not None and not isinstance(self.protocol, Legs):
+            raise ValueError(f"protocol: expected None or a ridax.protocols.Legs, got {type(self.protocol).__name__}")
+        object.__setattr__(self, "protocol", world.check_vehicle(self.agent, self.protocol))
         if not isinstance(self.pretrain, tuple):
             raise ValueError("pretrain: expected a tuple of (VehicleConfig, steps) pairs")
         for i, phase in enumerate(self.pretrain):
@@ -209,7 +211,6 @@ class VehicleConfig:
                     f"pretrain[{i}]: its DA ({phase[0].learner}, {phase[0].n_inputs} inputs) differs from "
                     "this vehicle's"
                 )
-        world = self.world
         if self.protocol is not None and world.start != self.protocol.starts[0]:
             world = world.replace(start=self.protocol.starts[0])
         object.__setattr__(self, "world", _world(world))
@@ -222,7 +223,7 @@ class VehicleConfig:
                 world.senses_spec(),
                 world.action_spec,
                 where=field,
-                action_range=(0, N_REFLEX_ACTIONS) if field == "reflexes" else None,
+                action_range=world.reflex_action_range if field == "reflexes" else None,
             )
         _validate.choice("rng", self.rng, rng.GENERATORS)
         _validate.integer("bin_steps", self.bin_steps, lo=1)
@@ -235,7 +236,8 @@ class VehicleConfig:
         ``S``, or (2, 2)) to the new map's, keeping the heading, so ``task1().replace(arena=my_map)``
         starts on my_map's ``S``."""
         own = [f.name for f in dataclasses.fields(self)]
-        fields = own + list(WORLD_FIELDS) + list(AGENT_FIELDS)
+        world_fields = [f.name for f in dataclasses.fields(self.world)] if dataclasses.is_dataclass(self.world) else []
+        fields = own + world_fields + list(AGENT_FIELDS)
         unknown = sorted(set(changes) - set(fields))
         if unknown:
             raise ValueError(f"{unknown[0]}: not a field of VehicleConfig (fields: {', '.join(fields)})")
@@ -243,10 +245,15 @@ class VehicleConfig:
         if "start" in changes and protocol is not None:
             raise ValueError("start: a legs protocol starts each leg at its own start; change protocol.starts")
         new_arena = changes.get("arena")
-        if isinstance(new_arena, arena_lib.Arena) and "start" not in changes and protocol is None:
+        if (
+            isinstance(new_arena, arena_lib.Arena)
+            and isinstance(self.world, GridWorld)
+            and "start" not in changes
+            and protocol is None
+        ):
             if self.start is not None and tuple(self.start[:2]) == self.arena.start_cell:
                 changes["start"] = (*new_arena.start_cell, self.start[2])
-        world = {k: changes.pop(k) for k in WORLD_FIELDS if k in changes}
+        world = {k: changes.pop(k) for k in world_fields if k in changes}
         agent = {k: changes.pop(k) for k in AGENT_FIELDS if k in changes}
         if world:
             changes["world"] = changes.get("world", self.world).replace(**world)
@@ -278,7 +285,7 @@ class VehicleConfig:
 
     @property
     def light_cell(self) -> tuple[int, int] | None:
-        return self.world.light_cell
+        return getattr(self.world, "light_cell", None)
 
     @property
     def ranked_shaping(self) -> tuple:
@@ -296,7 +303,7 @@ class VehicleConfig:
 
     @property
     def n_inputs(self) -> int:
-        return sum(DA_INPUTS[name] for name in self.da_inputs)
+        return sum(self.world.input_sizes[name] for name in self.da_inputs)
 
     def params(self) -> "Params":
         """The numeric hyperparameters as a pytree of arrays (vmap it for a grid)."""
@@ -306,11 +313,12 @@ class VehicleConfig:
             collision_reinforcement=jnp.float32(self.collision_reinforcement),
             shaping=tuple(r.params() for r in self.ranked_shaping),
             faults=tuple(f.params() for f in self.faults),
+            world=self.world.params(),
         )
 
 
 @functools.lru_cache(maxsize=128)
-def _world(world: GridWorld) -> GridWorld:
+def _world(world):
     return world  # one instance per distinct world, so its tables are built once
 
 
@@ -321,15 +329,14 @@ class Params:
     collision_reinforcement: jnp.ndarray
     shaping: tuple = ()
     faults: tuple = ()  # ridax.faults.FaultParams, one per VehicleConfig.faults
+    world: Any = None  # the world's traced numbers (world.params(); None for the grid's)
 
 
 @struct.dataclass
 class VehicleState:
     seed: jnp.ndarray  # uint32 []
     t: jnp.ndarray  # int32 [], steps taken
-    row: jnp.ndarray
-    col: jnp.ndarray
-    heading: jnp.ndarray
+    world: Any  # the vehicle's world state (the grid's GridState: pose and moving objects)
     learner: Any
     reflexes: tuple
     reinforcement: jnp.ndarray  # float32 [], R for the last step, not yet learned from
@@ -337,9 +344,13 @@ class VehicleState:
     shaping: tuple = ()  # the shaping reflexes' states
     protocol: Any = None  # the protocol's state (ridax.protocols.LegsState), None without one
     nonfinite_at: jnp.ndarray = -1  # int32 [], the step its DA's state first held a NaN or inf (-1: never)
-    world: Any = None  # the world's moving objects (a PredatorState), None without any
     faults: tuple = ()  # per fault: a stuck sensor's reading or a removed DA's state, else None (ridax.faults)
     invalid_action_at: jnp.ndarray = -1  # int32 [], the step an action out of the world's range first won (-1: never)
+
+    # a grid vehicle's pose, read through from its GridState
+    row = property(lambda self: self.world.row)
+    col = property(lambda self: self.world.col)
+    heading = property(lambda self: self.world.heading)
 
 
 @struct.dataclass
@@ -481,8 +492,8 @@ class Result:
 
 
 def make_vehicle(config: VehicleConfig):
-    """(init, step) pure functions for one vehicle of `config`: the grid world
-    (:class:`ridax.worlds.grid.world.GridWorld`) driven by the RIDA core (:mod:`ridax.core`).
+    """(init, step) pure functions for one vehicle of `config`: its world (the runner's world
+    protocol, :mod:`ridax.worlds.base`) driven by the RIDA core (:mod:`ridax.core`).
 
     init(seed: uint32 [], params, learner=None, reflex_states=None) -> VehicleState
       (learner: a trained DA state; reflex_states: {rank index: state} for trained-DA RIs)
@@ -497,23 +508,23 @@ def make_vehicle(config: VehicleConfig):
     protocol = config.protocol
     light_cell = config.light_cell
     faults = config.faults
+    action_dtype = jax.tree.leaves(world.action_spec)[0].dtype
 
     def init(seed, params: Params, learner_state=None, reflex_states=None) -> VehicleState:
         seed = jnp.asarray(seed, jnp.uint32)
         if learner_state is None:
             learner_state = init_learner(config, seed, params.learner)
-        pose = world.start_pose(rng.uniform(generator, seed, 0, rng.STREAM_START, (1,))[0])
+        u_start = rng.uniform(generator, seed, 0, rng.STREAM_START, (world.n_start_noise,))
+        world_state = world.init(seed, u_start, params.world)
         agent = core.init_state(
             learner_state,
             [reflex_states[k] if reflex_states and k in reflex_states else r.init() for k, r in enumerate(reflexes)],
-            jnp.int32(0),
+            jax.tree.map(lambda s: jnp.zeros(s.shape, s.dtype), world.action_spec),
         )
         return VehicleState(
             seed=seed,
             t=jnp.int32(0),
-            row=pose.row,
-            col=pose.col,
-            heading=pose.heading,
+            world=world_state,
             learner=agent.learner,
             reflexes=agent.reflexes,
             reinforcement=agent.reinforcement,
@@ -521,7 +532,6 @@ def make_vehicle(config: VehicleConfig):
             shaping=tuple(r.init() for r in shaping),
             protocol=protocol.init() if protocol is not None else None,
             nonfinite_at=jnp.where(all_finite((learner_state, reflex_states)), -1, 0).astype(jnp.int32),
-            world=world.init_objects(),
             faults=fault_lib.init_state(faults, world.senses_spec(), learner_state),
             invalid_action_at=jnp.int32(-1),
         )
@@ -531,30 +541,23 @@ def make_vehicle(config: VehicleConfig):
 
     def step(state: VehicleState, params: Params):
         t1 = state.t + 1
-        pose = Pose(row=state.row, col=state.col, heading=state.heading)
-        senses = world.sense(pose, state.world)
-        probe = world.probe(pose)
-        sensed_probe, step_learner, learner_state, step_reflexes, fault_states = (
+        senses = world.sense(state.world)
+        probe = world.probe(state.world)
+        # what the faulted components see and do (ridax.faults); no fault: all as they are
+        senses, sensed_probe, step_learner, learner_state, step_reflexes, fault_states = fault_lib.apply(
+            faults,
+            params.faults,
+            state.faults,
+            state.t,
+            state.seed,
+            generator,
+            senses,
             probe,
             learner,
             state.learner,
             reflexes,
-            state.faults,
+            world.forward,
         )
-        if faults:  # what the faulted components see and do (ridax.faults); `probe` stays the world's
-            senses, sensed_probe, step_learner, learner_state, step_reflexes, fault_states = fault_lib.apply(
-                faults,
-                params.faults,
-                state.faults,
-                state.t,
-                state.seed,
-                generator,
-                senses,
-                probe,
-                learner,
-                state.learner,
-                reflexes,
-            )
         agent = core.RidaState(
             learner=learner_state, reflexes=state.reflexes, reinforcement=state.reinforcement, teacher=state.teacher
         )
@@ -571,16 +574,6 @@ def make_vehicle(config: VehicleConfig):
             sensed_probe,
         )
         action, winner = decision.action, decision.winner
-        da_contact = probe(decision.da_action)["whiskers"].any()
-        if reflexes:
-            # A collision is counted when the move that reached the winner was tried and hit.
-            if fault_lib.faults_whiskers(faults):  # the RIs felt faulted whiskers; count the true contacts
-                contacts = jnp.stack([probe(b)["whiskers"].any() for b in fault_lib.cascade_belows(decision)])
-            else:
-                contacts = jnp.stack([probed["whiskers"].any() for probed in decision.probes])
-            tried_contact = jnp.where(winner > 0, core.tried_below(decision, contacts), da_contact)
-        else:
-            tried_contact = da_contact
 
         # Reward shaping ("simple reinforcement", 7.5, 7.6) reinforces the DA's own move, never acts.
         shaped, shaping_states = core.decide(
@@ -603,34 +596,29 @@ def make_vehicle(config: VehicleConfig):
         invalid_action_at = jnp.where((state.invalid_action_at < 0) & ~in_range, t1, state.invalid_action_at)
         healthy = finite & (invalid_action_at < 0)
 
-        old_pose = pose
-        turn_da = config.blocked_da_move != "stay"
-        pose, blocked_move = world.move(pose, action, turn_if_blocked=(winner > 0) | turn_da)
-        if config.blocked_da_move == "deflect":  # a blocked F: one heading unit away from the touched whisker
-            left, right = probe(action)["whiskers"]
-            coin = rng.uniform(generator, state.seed, t1, STREAM_DEFLECT, (1,))[0] < 0.5
-            away = jnp.where(left & right, jnp.where(coin, 1, -1), jnp.where(left, 1, -1))
-            deflected = blocked_move & (winner == 0) & (action == arena_lib.FORWARD)
-            heading = jnp.where(deflected, (pose.heading + away) % arena_lib.N_HEADINGS, pose.heading)
-            pose = pose.replace(heading=heading.astype(pose.heading.dtype))
-        pose = jax.tree.map(lambda new, old: jnp.where(healthy, new, old), pose, old_pose)
-        collided = (blocked_move | tried_contact) & healthy
+        world_state, moved = world.move(
+            state.world, decision, functools.partial(rng.uniform, generator, state.seed, t1), healthy, params.world
+        )
+        collided = moved.collided
         da_reinforcement = jnp.where(
-            collided, params.collision_reinforcement, jnp.where(shaped.winner > 0, shaped.reinforcement, 0.0)
+            collided, params.collision_reinforcement, jnp.where(shaped.winner > 0, shaped.reinforcement, moved.reward)
         )
         agent = core.reinforce(agent, decision, da_reinforcement)
         protocol_state = state.protocol
         if protocol is not None:
-            advanced, moved = protocol.advance(state.protocol, pose, collided, light_cell)
+            advanced, placed = protocol.advance(state.protocol, world_state, collided, light_cell)
             protocol_state = jax.tree.map(lambda new, old: jnp.where(healthy, new, old), advanced, state.protocol)
-            pose = jax.tree.map(lambda new, old: jnp.where(healthy, new, old), moved, pose)
+            world_state = world_state.replace(
+                **{
+                    k: jnp.where(healthy, getattr(placed, k), getattr(world_state, k))
+                    for k in ("row", "col", "heading")
+                }
+            )
 
         new_state = VehicleState(
             seed=state.seed,
             t=t1,
-            row=pose.row,
-            col=pose.col,
-            heading=pose.heading,
+            world=world_state,
             learner=agent.learner,
             reflexes=agent.reflexes,
             reinforcement=agent.reinforcement,
@@ -638,28 +626,32 @@ def make_vehicle(config: VehicleConfig):
             shaping=shaping_states,
             protocol=protocol_state,
             nonfinite_at=nonfinite_at,
-            world=world.advance(state.world, Pose(row=state.row, col=state.col, heading=state.heading), action, pose),
             faults=fault_states,
             invalid_action_at=invalid_action_at.astype(jnp.int32),
         )
         proposals = decision.proposals
+        probed = sensed_probe(decision.da_action) if sensed_probe is not None else senses
         record = StepRecord(
             collided=collided,
             winner=jnp.where(healthy, winner, -1).astype(jnp.int8),
             reinforcement=jnp.where(healthy, agent.reinforcement, 0.0),
-            pose=pose.as_array(),
+            pose=world.pose(world_state),
             overrode=decision.overrode & healthy,
             telemetry=Telemetry(
                 senses={k: v.astype(jnp.float32) for k, v in senses.items()},
-                whiskers=sensed_probe(decision.da_action)["whiskers"],
-                da_action=jnp.asarray(decision.da_action, jnp.int32),
-                action=jnp.asarray(action, jnp.int32),
+                whiskers=jnp.asarray(probed["whiskers"], bool) if "whiskers" in probed else jnp.zeros((0,), bool),
+                da_action=jnp.asarray(decision.da_action, action_dtype),
+                action=jnp.asarray(action, action_dtype),
                 ri_active=_stacked([p.active for p in proposals], bool),
-                ri_action=_stacked([p.action for p in proposals], jnp.int32),
+                ri_action=_stacked([p.action for p in proposals], action_dtype, jnp.shape(action)),
             ),
         )
-        if protocol is not None:  # once the protocol is over the vehicle stops: nothing moves, learns or counts
-            running = protocol.running(state.protocol)
+        # once the protocol is over, or the world ends the run, the vehicle stops: nothing moves, learns or counts
+        running = [
+            r for r in (world.running(state.world), protocol and protocol.running(state.protocol)) if r is not None
+        ]
+        if running:
+            running = functools.reduce(jnp.logical_and, running)
             new_state = jax.tree.map(lambda new, old: jnp.where(running, new, old), new_state, state)
             new_state = new_state.replace(t=t1)
             record = record.replace(
@@ -673,9 +665,9 @@ def make_vehicle(config: VehicleConfig):
     return init, step
 
 
-def _stacked(values, dtype):
-    """[len(values)] of ``dtype``; [0] for none (a vehicle without RIs)."""
-    return jnp.stack([jnp.asarray(v, dtype) for v in values]) if values else jnp.zeros((0,), dtype)
+def _stacked(values, dtype, shape=()):
+    """[len(values), *shape] of ``dtype``; [0, *shape] for none (a vehicle without RIs)."""
+    return jnp.stack([jnp.asarray(v, dtype) for v in values]) if values else jnp.zeros((0, *shape), dtype)
 
 
 #: Learner-state leaves of at most this many numbers (a DA's per-step signals: the RRNN's g,
@@ -789,7 +781,7 @@ def make_run_one(config: VehicleConfig, steps: int, record: str = "full"):
                 learner_state = init_learner(config, seed, params.learner)
             learner_state = train_phases(config.pretrain, seed, learner_state, policy_states)
         state = init(seed, params, learner_state, instructor_states(config, seed, policy_states))
-        start_pose = jnp.stack([state.row, state.col, state.heading]).astype(jnp.int8)
+        start_pose = config.world.pose(state.world)
         pieces = []
         if n_full:
             state, (bins, records) = jax.lax.scan(lambda s, _: run_bin(s, params, width), state, None, length=n_full)

@@ -16,8 +16,9 @@ Pretraining phases (``VehicleConfig.pretrain``) run with their own configs' faul
 
 Kinds, on a component (``target`` "DA" or an RI's name):
 
-- ``remove``: the DA: it proposes F (forward, the task-0 DA of 7.3.2, so the RIs control a
-  vehicle that goes straight on) and learns nothing more: ``final.learner`` is its state at
+- ``remove``: the DA: it proposes the world's forward action (the grid's F, the task-0 DA of
+  7.3.2; the walker's full ahead), so the RIs control a vehicle that goes straight on, and learns
+  nothing more: ``final.learner`` is its state at
   step ``at`` (held in ``VehicleState.faults``). The cut-off DA's arithmetic still runs unseen,
   as selecting its carried state would change XLA's floats before the fault. An RI: it is
   never active again (it neither overrides nor reinforces). A DA fault on a vehicle whose DA
@@ -55,9 +56,7 @@ from flax import struct
 from ridax import _validate
 from ridax.learners.base import signed
 from ridax.runner import rng
-from ridax.core.arbitration import select
 from ridax.core.types import Proposal
-from ridax.worlds.grid.arena import FORWARD
 
 #: Component kinds (the DA and the RIs) and sensor kinds.
 COMPONENT_KINDS = ("remove", "damage")
@@ -292,17 +291,18 @@ def _lesion(learner_state, params: FaultParams, struck, uniform):
 class _FaultedLearner:
     """The DA, proposing F where ``removed``; everything else passes through."""
 
-    def __init__(self, learner, removed):
-        self.learner, self.removed = learner, removed
+    def __init__(self, learner, removed, forward):
+        self.learner, self.removed, self.forward = learner, removed, forward
 
     def __getattr__(self, name):
-        if name in ("learner", "removed"):
+        if name in ("learner", "removed", "forward"):
             raise AttributeError(name)
         return getattr(self.learner, name)
 
     def step(self, params, state, x, reinforcement, u, teacher=None):
         action, new_state = self.learner.step(params, state, x, reinforcement, u, teacher=teacher)
-        return jnp.where(self.removed, jnp.int32(FORWARD), action).astype(jnp.asarray(action).dtype), new_state
+        forward = jnp.asarray(self.forward, jnp.asarray(action).dtype)
+        return jnp.where(self.removed, forward, action).astype(jnp.asarray(action).dtype), new_state
 
 
 class _FaultedReflex:
@@ -322,28 +322,33 @@ class _FaultedReflex:
         return proposal._replace(active=jnp.asarray(proposal.active, bool) & ~self.off), state
 
 
-def apply(faults, params, fault_states, t, seed, generator, senses, probe, learner, learner_state, reflexes):
+def apply(faults, params, fault_states, t, seed, generator, senses, probe, learner, learner_state, reflexes, forward):
     """The step's faulted view of the vehicle, for step ``t`` (steps taken, int32 []).
 
     Args:
       faults: the config's :class:`Fault` tuple (static); params: their :class:`FaultParams`;
       fault_states: :func:`init_state`'s tuple; senses: the world's readings {name: [n]};
-      probe: ``probe(action) -> {"whiskers": bool [2]}``; learner, reflexes (by rank): the
-      specs; learner_state: the DA's state.
+      probe: None or ``probe(action) -> {name: reading}`` (the grid's whiskers); learner,
+      reflexes (by rank): the specs; learner_state: the DA's state; forward: the world's
+      action a removed DA proposes.
     Returns:
       (senses, probe, learner, learner_state, reflexes, fault_states), each faulted where a
-      fault is on; the true ``probe`` stays the world's (the engine counts collisions with it).
+      fault is on, and each as it was for a vehicle without faults; the world keeps its true
+      ``probe`` (it counts collisions with it).
     """
+    if not faults:
+        return senses, probe, learner, learner_state, reflexes, fault_states
     senses = dict(senses)
     new_states, whisker_faults = list(fault_states), []
     removed_da = jnp.bool_(False)
     off = {reflex.name: jnp.bool_(False) for reflex in reflexes}
     for i, (fault, p) in enumerate(zip(faults, params)):
         on, stream = _on(p, t), STREAM_FAULT + 64 * i
-        if fault.on_sensor and fault.target == "whiskers":  # a probe sense: faulted when probed
+        if fault.on_sensor and fault.target not in senses:  # a probe sense: faulted when probed
             if fault.kind == "stuck":
-                new_states[i] = jnp.where(_struck(p, t), probe(jnp.int32(FORWARD))["whiskers"], fault_states[i])
-            u = rng.uniform(generator, seed, t, stream, (2,)) if fault.kind == "noisy" else None
+                new_states[i] = jnp.where(_struck(p, t), probe(forward)[fault.target], fault_states[i])
+            shape = jax.eval_shape(probe, forward)[fault.target].shape
+            u = rng.uniform(generator, seed, t, stream, shape) if fault.kind == "noisy" else None
             whisker_faults.append((fault, p, new_states[i], on, u))
         elif fault.on_sensor:
             reading = senses[fault.target]
@@ -371,28 +376,14 @@ def apply(faults, params, fault_states, t, seed, generator, senses, probe, learn
     if whisker_faults:
 
         def sensed_probe(action):
-            whiskers = probe(action)["whiskers"]
+            probed = dict(probe(action))
             for fault, p, held, on, u in whisker_faults:
-                whiskers = _sensor_fault(fault, p, whiskers, held, on, u)
-            return {"whiskers": whiskers}
+                probed[fault.target] = _sensor_fault(fault, p, probed[fault.target], held, on, u)
+            return probed
 
     component_faults = [f for f in faults if not f.on_sensor]
     if any(f.target == DA and f.kind == "remove" for f in component_faults):
-        learner = _FaultedLearner(learner, removed_da)
+        learner = _FaultedLearner(learner, removed_da, forward)
     faulted_ris = {f.target for f in component_faults if f.target != DA}
     reflexes = tuple(_FaultedReflex(r, off[r.name]) if r.name in faulted_ris else r for r in reflexes)
     return senses, sensed_probe, learner, learner_state, reflexes, tuple(new_states)
-
-
-def faults_whiskers(faults) -> bool:
-    """Whether any fault touches the whiskers (the engine then re-probes the true contacts)."""
-    return any(f.on_sensor and f.target == "whiskers" for f in faults)
-
-
-def cascade_belows(decision):
-    """The action each RI saw from below (phi_DA for RI_1, then what the RIs beneath left)."""
-    below, belows = decision.da_action, []
-    for proposal in decision.proposals:
-        belows.append(below)
-        below = select(proposal.active, proposal.action, below)
-    return belows

@@ -239,7 +239,7 @@ class ArenaEnv(environment.Environment):
         move = code & _MOVE_BITS
         by_reflex = (code & BY_REFLEX) > 0
         turn = by_reflex | jnp.asarray(params.turn_if_blocked, bool)
-        pose, blocked = self.world.move(state.pose, move, turn_if_blocked=turn)
+        pose, blocked = self.world.move_pose(state.pose, move, turn_if_blocked=turn)
         collided = blocked | ((code & REPLACED_CONTACT) > 0)
         objects = self.world.advance(state.objects, state.pose, move, pose)
         new = EnvState(time=state.time + 1, pose=pose, objects=objects)

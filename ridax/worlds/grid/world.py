@@ -3,11 +3,15 @@
 The world's pieces as pure functions of arrays, for the RIDA vehicle (``ridax.engine``) and
 for :class:`ridax.ArenaEnv` alike:
 
-    pose = world.start(u)                  the configured start, or a free pose drawn from u
+    pose = world.start_pose(u)             the configured start, or a free pose drawn from u
     senses = world.sense(pose, objects)    {"sonar", "sonar_near", "light", "light_intensity", ...}
     world.probe(pose)(action)              {"whiskers": bool [2]}: the contacts a move would make
-    pose', blocked = world.move(pose, action, turn_if_blocked)
+    pose', blocked = world.move_pose(pose, action, turn_if_blocked)
     objects' = world.advance(objects, pose, action, pose')   the moving objects' step
+
+and, over these, the runner's world protocol (:mod:`ridax.worlds.base`) on a
+:class:`GridState` (the pose and the moving objects): ``init``, ``sense``, ``probe``,
+``move`` (the RIDA decision applied, its collisions counted), ``inputs`` and the specs.
 
 Actions are int32 indices into ``ACTIONS`` (L, LF, F, RF, R) and, for reflexes only,
 :data:`REFLEX_ACTIONS`: ``STAY`` (5, the motors stop) and ``FLASH`` (6, stay and fire the
@@ -23,13 +27,15 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+from typing import Any
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 from flax import struct
 
-from ridax import _validate
+from ridax import _validate, core
+from ridax.worlds.base import Moved
 from ridax.worlds.grid import arena as arena_lib, sensors
 
 
@@ -41,6 +47,8 @@ FLASH = arena_lib.N_ACTIONS + REFLEX_ACTIONS.index("FLASH")
 N_REFLEX_ACTIONS = arena_lib.N_ACTIONS + len(REFLEX_ACTIONS)
 #: What a DA move into a wall may do (:attr:`GridWorld.blocked_da_move`).
 BLOCKED_DA_MOVES = ("stay", "turn", "deflect")
+#: The noise stream of a blocked forward move's head-on deflection (``blocked_da_move="deflect"``).
+STREAM_DEFLECT = 4
 
 
 @dataclasses.dataclass(frozen=True)
@@ -116,6 +124,17 @@ class Pose:
     def as_array(self):
         """int8 [3]: (row, col, heading)."""
         return jnp.stack([self.row, self.col, self.heading]).astype(jnp.int8)
+
+
+@struct.dataclass
+class GridState(Pose):
+    """A vehicle's grid world: its pose and the moving objects (a :class:`PredatorState`, or None)."""
+
+    objects: Any = None
+
+    @property
+    def as_pose(self) -> Pose:
+        return Pose(row=self.row, col=self.col, heading=self.heading)
 
 
 #: The DA input groups a grid world offers, and their widths.
@@ -244,7 +263,10 @@ class GridWorld:
 
     def sense(self, pose: Pose, objects=None) -> dict:
         """The action-independent readings at a pose (``sensors``); ``objects``: the moving
-        objects' state (:meth:`init_objects`), needed when the world has any."""
+        objects' state (:meth:`init_objects`), needed when the world has any (a
+        :class:`GridState` carries its own)."""
+        if objects is None and isinstance(pose, GridState):
+            objects = pose.objects
         t = self._tables
         senses = {
             "sonar": sensors.sonar(t["sonar_levels"], pose.row, pose.col, pose.heading),
@@ -273,7 +295,7 @@ class GridWorld:
 
         return whiskers
 
-    def move(self, pose: Pose, action, turn_if_blocked=False):
+    def move_pose(self, pose: Pose, action, turn_if_blocked=False):
         """(pose', blocked): a blocked move keeps the cell, and the heading unless turn_if_blocked;
         STAY and FLASH keep the pose."""
         action = jnp.asarray(action, jnp.int32)
@@ -335,6 +357,73 @@ class GridWorld:
     def inputs(self, senses: dict, names) -> jnp.ndarray:
         """float32 [n]: the named input groups of ``senses``, concatenated."""
         return jnp.concatenate([senses[name] for name in names])
+
+    # -- the runner's world protocol (ridax.worlds.base) ------------------------------------
+    name = "grid"
+    input_sizes = INPUTS
+    n_actions = arena_lib.N_ACTIONS
+    reflex_action_range = (0, N_REFLEX_ACTIONS)
+    forward = arena_lib.FORWARD
+    n_start_noise = 1
+
+    def params(self):
+        return None  # every number of the grid world is static (its tables are built from them)
+
+    def init(self, seed, u, params=None) -> GridState:
+        """The first state: :meth:`start_pose` from ``u[0]``, and the moving objects'."""
+        pose = self.start_pose(u[0])
+        return GridState(row=pose.row, col=pose.col, heading=pose.heading, objects=self.init_objects())
+
+    def pose(self, state: GridState):
+        """int8 [3]: (row, col, heading)."""
+        return state.as_array()
+
+    def running(self, state):
+        return None  # a grid run ends with its steps (or its protocol's legs)
+
+    def move(self, state: GridState, decision, noise, healthy, params=None) -> tuple[GridState, Moved]:
+        """Apply ``decision``'s action. A collision is a blocked move, or the move that reached
+        the winning RI was tried and touched (:func:`ridax.core.tried_below`), or the DA's own
+        move touched. A blocked DA move does :attr:`blocked_da_move`; a reflex's always turns.
+        Where ``healthy`` is False nothing moves and nothing collides; the predator steps."""
+        probe = self.probe(state)
+        action, winner = decision.action, decision.winner
+        da_contact = probe(decision.da_action)["whiskers"].any()
+        if decision.proposals:  # the true contacts (a faulted whisker may have felt otherwise)
+            contacts = jnp.stack([probe(below)["whiskers"].any() for below in core.belows(decision)])
+            tried_contact = jnp.where(winner > 0, core.tried_below(decision, contacts), da_contact)
+        else:
+            tried_contact = da_contact
+        old = state.as_pose
+        turn_da = self.blocked_da_move != "stay"
+        pose, blocked = self.move_pose(old, action, turn_if_blocked=(winner > 0) | turn_da)
+        if self.blocked_da_move == "deflect":  # a blocked F: one heading unit away from the touched whisker
+            left, right = probe(action)["whiskers"]
+            coin = noise(STREAM_DEFLECT, (1,))[0] < 0.5
+            away = jnp.where(left & right, jnp.where(coin, 1, -1), jnp.where(left, 1, -1))
+            deflected = blocked & (winner == 0) & (action == arena_lib.FORWARD)
+            heading = jnp.where(deflected, (pose.heading + away) % arena_lib.N_HEADINGS, pose.heading)
+            pose = pose.replace(heading=heading.astype(pose.heading.dtype))
+        pose = jax.tree.map(lambda new, was: jnp.where(healthy, new, was), pose, old)
+        collided = (blocked | tried_contact) & healthy
+        objects = self.advance(state.objects, old, action, pose)
+        new = GridState(row=pose.row, col=pose.col, heading=pose.heading, objects=objects)
+        return new, Moved(collided=collided, reward=jnp.float32(0.0))
+
+    def check_vehicle(self, agent, protocol):
+        """ValueError when the agent or the protocol needs a light this world lacks, or a
+        protocol's starts are not free poses of the arena; returns the protocol, its starts
+        normalised."""
+        needs_light = (
+            "light" in agent.da_inputs
+            or protocol is not None
+            or any(getattr(r, "needs_light", False) for r in agent.reflexes + agent.shaping)
+        )
+        if needs_light and self.light_cell is None:
+            raise ValueError(
+                f"light: this vehicle needs a light, and arena {self.arena.name!r} has no 'L' and no light was given"
+            )
+        return protocol.validated(self.arena) if protocol is not None else None
 
 
 def free_poses(arena: arena_lib.Arena) -> np.ndarray:
