@@ -346,20 +346,3 @@ def test_the_trial_command_writes_its_table_and_picture(tmp_path, capsys):
     assert any(c["claim"].startswith("strategy 4 has fewer collisions than none") for c in report["ordering"])
     assert (out / "course.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert sorted(p.name for p in out.iterdir()) == ["course.png", "walker_trials.json"]
-
-
-# -- the RIDA driver ------------------------------------------------------------------------------
-def test_the_rida_driver_runs_through_the_core_and_its_learning_changes_its_drive(env):
-    """Its RRNN drives, the whisker RI overrides it near pylons, and learning changes what it
-    does (the same seeds with the rates at 0 drive otherwise); equal seeds repeat exactly."""
-    spec = TrialSpec(max_time=4.0, record_every=5, driver="rida")
-    run = engine.jit(jax.vmap(make_trial(env, spec)))
-    base = default_params(env, drivers.PROFILES["steady"], 4)
-    frozen = base.replace(learner=base.learner.replace(feature_rate=0.0, action_rate=0.0, critic_rate=0.0))
-    seeds = jnp.asarray([3, 4, 3, 4], jnp.uint32)
-    batch = jax.tree.map(lambda *a: jnp.stack(a), base, base, frozen, frozen)
-    out = jax.device_get(run(seeds, batch))
-    np.testing.assert_array_equal(np.asarray(out.path[0]), np.asarray(jax.device_get(run(seeds, batch)).path[0]))
-    assert np.asarray(out.overrides).sum() > 0  # the RI took over somewhere
-    assert not np.array_equal(np.asarray(out.path[0]), np.asarray(out.path[2]))  # learning changed the drive
-    assert (np.asarray(out.progress) != 0).all() and not np.asarray(out.fell).any()

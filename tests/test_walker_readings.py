@@ -291,8 +291,6 @@ def test_bad_readings_are_value_errors_naming_the_field():
     cases = [
         (lambda: TrialSpec(driver_during_override="brake"), "driver_during_override"),
         (lambda: TrialSpec(erratic="road"), "erratic"),
-        (lambda: TrialSpec(driver="rida", driver_during_override="release"), "driver_during_override"),
-        (lambda: TrialSpec(driver="rida", erratic="vehicle"), "erratic"),
         (lambda: Course(start_back=-0.1), "Course.start_back"),
         (lambda: Course(start_back="0.1"), "Course.start_back"),
         (lambda: Course(start_back=float("inf")), "Course.start_back"),
@@ -317,8 +315,6 @@ def test_bad_readings_on_the_command_line_are_one_line_naming_the_flag(capsys):
         ("--start-noise", "-1"): "--start-noise: -1.0; expected a non-negative number",
         ("--erratic", "road"): "argument --erratic: invalid choice: 'road'",
         ("--driver-during-override", "brake"): "argument --driver-during-override: invalid choice: 'brake'",
-        ("--driver", "rida", "--erratic", "vehicle"): "--erratic: 'vehicle'; the lapses are a profile driver's",
-        ("--driver", "rida", "--driver-during-override", "hold"): "--driver-during-override: 'hold' is a profile",
     }
     for flags, message in cases.items():
         try:

@@ -37,13 +37,7 @@ def add_parser(sub) -> None:
         "CIs next to the thesis's tables, and whether its ordering holds.",
     )
     trial.add_argument("--strategy", default="1..5", help="strategies: 4, 1,4 or 1..5 (default 1..5)")
-    trial.add_argument(
-        "--driver",
-        choices=("profile", "rida"),
-        default="profile",
-        help="simulated people (default), or the RIDA driver: an RRNN DA learning under the RIs (--drivers 1)",
-    )
-    trial.add_argument("--drivers", default=None, help="driver profiles, 1 to 4 (default 4; 1 for --driver rida)")
+    trial.add_argument("--drivers", default="4", help="driver profiles, 1 to 4 (default 4)")
     trial.add_argument("--seeds", default="4", help="trials per driver and strategy (default 4)")
     trial.add_argument("--first-seed", default="0", help="the first seed (default 0)")
     trial.add_argument("--max-time", default="90", help="seconds a trial may last (default 90)")
@@ -176,10 +170,7 @@ def run(args) -> int:
     from pathlib import Path
 
     strategies = parse_strategies(args.strategy)
-    default_drivers = "4" if args.driver == "profile" else "1"
-    n_drivers = _int("--drivers", args.drivers if args.drivers is not None else default_drivers, 1)
-    if args.driver == "rida" and n_drivers != 1:
-        raise ValueError(f"--drivers: {n_drivers}; the RIDA driver is one driver (--drivers 1)")
+    n_drivers = _int("--drivers", args.drivers, 1)
     n_seeds = _int("--seeds", args.seeds, 1)
     first = _int("--first-seed", args.first_seed, 0)
     if first + n_drivers * n_seeds > 2**32 - 1:
@@ -226,7 +217,6 @@ def run(args) -> int:
     try:
         spec = TrialSpec(
             max_time=max_time,
-            driver=args.driver,
             driver_during_override=args.driver_during_override,
             erratic=args.erratic,
         )

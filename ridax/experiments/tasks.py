@@ -278,6 +278,31 @@ def task4(
     )
 
 
+def walker(ri: bool = True, strategy: int = 4, learner: RRNN | None = None, readings=None, **world) -> VehicleConfig:
+    """The walker (5.3) as a RIDA vehicle: an RRNN DA picking one of five drive commands
+    (``ridax.worlds.walker.world.DA_COMMANDS``) from its whiskers, rangefinders and place in
+    the lane, under the light-seeking RI (rank 1) and the whisker RI of strategy ``strategy``
+    (rank 2; 5.3.5.2's 1-5). ``ri=False``: the same DA alone, punished by its collisions
+    (``collision_reinforcement``) and paid for its progress. ``world``: fields of
+    :class:`ridax.worlds.walker.world.WalkerWorld` (``max_time``, ``pylons``, ...). The grid's
+    ``readings`` do not apply to it (the whisker RI's own are ``ridax.worlds.walker.reflexes.Readings``)."""
+    from ridax.learners.base import Tabled
+    from ridax.worlds.walker import reflexes as walker_reflexes
+    from ridax.worlds.walker.world import DA_COMMANDS, WalkerWorld
+
+    world = WalkerWorld(**world)
+    ris = (walker_reflexes.LightSeekingReflex(), walker_reflexes.WhiskerReflex.strategy(strategy, dt=0.02))
+    return VehicleConfig(
+        name="walker" if ri else "walker-no-ri",
+        world=world,
+        agent=Agent(
+            learner=Tabled(learner or RRNN(), DA_COMMANDS),
+            reflexes=ris if ri else (),
+            da_inputs=("whiskers", "closeness", "lane"),
+        ),
+    )
+
+
 @dataclasses.dataclass(frozen=True)
 class Task:
     """A named vehicle: how to build it, what the thesis published for it, and what the command
@@ -334,6 +359,13 @@ REGISTRY = {
         Task("task3-no-ri", task3, options=(("ri", False),)),
         Task("task4", task4, report="task4"),
         Task("task4-training", task4_training),
+        Task(
+            "walker",
+            walker,
+            variants=(("RIDA", "walker"), ("DA-only", "walker-no-ri")),
+            no_ri_variants=(("DA-only", "walker-no-ri"),),
+        ),
+        Task("walker-no-ri", walker, options=(("ri", False),)),
     )
 }
 

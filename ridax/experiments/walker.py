@@ -66,9 +66,7 @@ def run_trials(
 ) -> dict:
     """Run every strategy x driver x seed once. Returns numpy arrays [strategies, drivers,
     seeds] of the :class:`TrialResult` counts (``path`` and ``events`` add their time axis
-    when ``keep_paths``), with ``strategies``, ``drivers`` (profile names) and ``seeds``.
-
-    With ``spec.driver == "rida"`` the one driver is the RIDA driver (``drivers`` must be 1)."""
+    when ``keep_paths``), with ``strategies``, ``drivers`` (profile names) and ``seeds``."""
     strategies = tuple(check_strategy(s) for s in strategies)
     if not strategies:
         raise ValueError("strategies: none given; expected some of 1 to 5")
@@ -76,16 +74,13 @@ def run_trials(
     if isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
         raise ValueError(f"chunk: {chunk!r}; expected a positive int")
     devs = devices_lib.resolve(devices)
-    if spec.driver == "rida" and n_drivers != 1:
-        raise ValueError(f"drivers: {n_drivers}; the RIDA driver is one driver (drivers=1)")
     env = env or WalkerEnv()
-    names = list(drivers_lib.PROFILES)[:n_drivers] if spec.driver == "profile" else ["rida"]
+    names = list(drivers_lib.PROFILES)[:n_drivers]
     params, seed_values = [], []
     for s in strategies:
         for d, name in enumerate(names):
             for j in range(n_seeds):
-                profile = drivers_lib.PROFILES.get(name, drivers_lib.PROFILES["steady"])  # unused by "rida"
-                params.append(default_params(env, profile, s, readings=readings))
+                params.append(default_params(env, drivers_lib.PROFILES[name], s, readings=readings))
                 seed_values.append(first_seed + d * n_seeds + j)
     trial = engine.jit(jax.vmap(make_trial(env, spec)))
     outputs = run_batches(trial, seed_values, params, chunk, devs, progress)

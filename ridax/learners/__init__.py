@@ -1,7 +1,7 @@
 """Deliberate Apprentices: the learners that RIs instruct (3.3.3.1 compares the four candidates)."""
 
 from ridax.learners.arp import ARP, ARPParams, ARPState
-from ridax.learners.base import Forward
+from ridax.learners.base import Forward, Tabled
 from ridax.learners.mlp import MLP, MLPParams, MLPState
 from ridax.learners.perceptron import Perceptron, PerceptronParams, PerceptronState
 from ridax.learners.rrnn import RRNN, RRNNParams, RRNNState
@@ -24,4 +24,5 @@ __all__ = [
     "RRNN",
     "RRNNParams",
     "RRNNState",
+    "Tabled",
 ]

@@ -71,6 +71,43 @@ def _same_da(a, b) -> bool:
     return all(getattr(a, n) == getattr(b, n) for n in static)
 
 
+def _check_learner_actions(learner, n_inputs: int, world) -> None:
+    """ValueError when the DA's action (traced abstractly) is not of the world's action layout."""
+    params = learner.params()
+    try:
+        action = jax.eval_shape(
+            lambda: learner.step(
+                params,
+                learner.init(params, n_inputs, jnp.zeros(learner.n_init(n_inputs), jnp.float32)),
+                jnp.zeros(n_inputs, jnp.float32),
+                jnp.float32(0.0),
+                jnp.zeros(learner.n_noise, jnp.float32),
+                teacher=core.init_state((), (), _zeros(world.action_spec)).teacher,
+            )[0]
+        )
+    except Exception as error:  # noqa: BLE001 - reported with the learner's name
+        raise ValueError(
+            f"learner: {learner.name} failed on this world's inputs: {type(error).__name__}: {error}"
+        ) from None
+    want = world.action_spec
+    if jax.tree.structure(action) != jax.tree.structure(want) or any(
+        a.shape != w.shape or jnp.dtype(a.dtype).kind != jnp.dtype(w.dtype).kind
+        for a, w in zip(jax.tree.leaves(action), jax.tree.leaves(want))
+    ):
+        raise ValueError(
+            f"learner: {learner.name} proposes {_describe(action)}, but the {world.name} world's actions are "
+            f"{_describe(want)}; a discrete learner picks a row of a table: ridax.learners.Tabled(learner, commands)"
+        )
+
+
+def _zeros(spec):
+    return jax.tree.map(lambda s: jnp.zeros(s.shape, s.dtype), spec)
+
+
+def _describe(tree) -> str:
+    return ", ".join(f"{jnp.dtype(leaf.dtype).name} {list(leaf.shape)}" for leaf in jax.tree.leaves(tree))
+
+
 def _check_learner(learner) -> None:
     if not isinstance(learner, core.Learner):
         raise ValueError(
@@ -186,6 +223,12 @@ class VehicleConfig:
             learner = sized(self.agent.learner, n_world)  # e.g. the grid's five moves
             if learner is not self.agent.learner:
                 object.__setattr__(self, "agent", self.agent.replace(learner=learner))
+        elif dataclasses.is_dataclass(self.learner) and getattr(self.learner, "n_actions", 0) is None:
+            raise ValueError(
+                f"learner: {self.learner.name} picks one of n actions, but the {world.name} world's actions are "
+                f"{_describe(world.action_spec)}; a discrete learner picks a row of a table: "
+                "ridax.learners.Tabled(learner, commands)"
+            )
         _check_learner(self.learner)
         n_actions = getattr(self.learner, "n_actions", n_world)
         if n_world is not None and n_actions != n_world:
@@ -197,6 +240,8 @@ class VehicleConfig:
         unknown = [name for name in self.da_inputs if name not in world.input_sizes]
         if unknown:
             raise ValueError(f"da_inputs: {unknown[0]!r}; each must be one of {sorted(world.input_sizes)}")
+        if n_world is None:  # a world of vector actions: the DA must propose one
+            _check_learner_actions(self.learner, self.n_inputs, world)
         if self.protocol is not None and not isinstance(self.protocol, Legs):
             raise ValueError(f"protocol: expected None or a ridax.protocols.Legs, got {type(self.protocol).__name__}")
         object.__setattr__(self, "protocol", world.check_vehicle(self.agent, self.protocol))
@@ -281,7 +326,9 @@ class VehicleConfig:
     @property
     def protocol_steps(self) -> int:
         """The task's own length: every leg's cap for a legs protocol, else 100 (the thesis's trials)."""
-        return self.protocol.steps if self.protocol is not None else DEFAULT_STEPS
+        if self.protocol is not None:
+            return self.protocol.steps
+        return getattr(self.world, "default_steps", DEFAULT_STEPS)
 
     @property
     def light_cell(self) -> tuple[int, int] | None:
@@ -519,7 +566,7 @@ def make_vehicle(config: VehicleConfig):
         agent = core.init_state(
             learner_state,
             [reflex_states[k] if reflex_states and k in reflex_states else r.init() for k, r in enumerate(reflexes)],
-            jax.tree.map(lambda s: jnp.zeros(s.shape, s.dtype), world.action_spec),
+            _zeros(world.action_spec),
         )
         return VehicleState(
             seed=seed,
@@ -761,6 +808,7 @@ def make_run_one(config: VehicleConfig, steps: int, record: str = "full"):
     width = config.bin_steps
     n_full, remainder = divmod(steps, width)
     keep_steps = record in ("full", "telemetry")
+    unroll = getattr(config.world, "scan_unroll", 2)
 
     def recorded(state, params):
         state, record_ = step(state, params)
@@ -771,7 +819,7 @@ def make_run_one(config: VehicleConfig, steps: int, record: str = "full"):
         # unroll=2: two steps per loop iteration, 10-14 % less CPU time per task-1 step on
         # the CPU at 1024-4096 seeds; task-1 results stay bit-identical. Larger unrolls are
         # faster still but let XLA fuse across steps and change the floats' last bits.
-        state, records = jax.lax.scan(lambda s, _: recorded(s, params), state, None, length=length, unroll=2)
+        state, records = jax.lax.scan(lambda s, _: recorded(s, params), state, None, length=length, unroll=unroll)
         return check_health(state), (_bin_record(records, n_components), records if keep_steps else None)
 
     def run_one(seed, params: Params, learner_state=None, policy_states=None) -> Result:
@@ -848,6 +896,7 @@ def make_run(config: VehicleConfig, steps: int | None = None, record: str = "ful
     _validate.choice("record", record, RECORDS)
     run_one = make_run_one(config, steps, record)
     params_structure = jax.tree.structure(config.params())
+    block = getattr(config.world, "block", None)
 
     def run_fn(seeds, params: Params, learner=None, policy_states=None) -> Result:
         _check_seed_input(seeds)
@@ -855,7 +904,19 @@ def make_run(config: VehicleConfig, steps: int | None = None, record: str = "ful
             raise ValueError(
                 f"params: expected config.params()'s structure (a ridax.Params), got {type(params).__name__}"
             )
-        return jax.vmap(run_one, in_axes=(0, None, 0, 0))(seeds, params, learner, policy_states)
+        batched = jax.vmap(run_one, in_axes=(0, None, 0, 0))
+        if block is None:
+            return batched(seeds, params, learner, policy_states)
+        # Fixed blocks of vehicles, mapped in turn: every vehicle is vmapped at the same batch
+        # size, so its floats do not depend on how many seeds run (MJX's do, at other sizes).
+        n = seeds.shape[0]
+        n_blocks = -(-n // block)
+        index = jnp.minimum(jnp.arange(n_blocks * block), n - 1)  # the last block repeats its last seed
+        blocks = jax.tree.map(
+            lambda a: a[index].reshape(n_blocks, block, *a.shape[1:]), (seeds, learner, policy_states)
+        )
+        out = jax.lax.map(lambda b: batched(b[0], params, b[1], b[2]), blocks)
+        return jax.tree.map(lambda a: a.reshape(n_blocks * block, *a.shape[2:])[:n], out)
 
     return run_fn
 
@@ -914,8 +975,13 @@ def _compiled(config: VehicleConfig, steps: int, record: str):
 
 @functools.lru_cache(maxsize=64)
 def _compiled_grid(config: VehicleConfig, steps: int, record: str):
-    """``(seeds [S], params [G, ...]) -> Result [G, S, ...]``, jitted once per config."""
-    return jit(jax.vmap(make_run(config, steps, record), in_axes=(None, 0)))
+    """``(seeds [S], params [G, ...]) -> Result [G, S, ...]``, jitted once per config. A world
+    that runs in fixed blocks (``world.block``) maps the grid points in turn, so that its blocks
+    keep their batch size."""
+    run_fn = make_run(config, steps, record)
+    if getattr(config.world, "block", None) is not None:
+        return jit(lambda seeds, params: jax.lax.map(lambda p: run_fn(seeds, p), params))
+    return jit(jax.vmap(run_fn, in_axes=(None, 0)))
 
 
 #: Vehicle-steps (seeds x steps) from which :func:`run` estimates its memory exactly before
@@ -1183,6 +1249,8 @@ def run(
     n_seeds = len(seed_array)
     check_memory(config, n_seeds, int(steps), record)
     devices = resolve_devices(devices)
+    if getattr(config.world, "block", None) is not None:
+        devices = devices[:1]  # blocks of a fixed batch (world.block) run on one device, in turn
     params = check_params(config, params)
     for (path, leaf), want in zip(jax.tree_util.tree_flatten_with_path(params)[0], jax.tree.leaves(config.params())):
         if np.shape(leaf) != np.shape(want):  # one params for every seed; a grid is ridax.sweep's (or make_run + vmap)

@@ -3,17 +3,17 @@
     trial = make_trial(env)                        # un-jitted, pure: trial(seed, params)
     result = jax.jit(jax.vmap(trial))(seeds, params)
 
-Each control step the driver proposes the two drive commands, the RIs
-(light-seeking rank 1, whiskers rank 2; :mod:`.reflexes`) cascade over them, the core's
-precedence masking (:func:`ridax.core.decide`) picks the command the gait receives, and the
-walker steps. The driver is a simulated person (``TrialSpec.driver="profile"``,
-:mod:`.drivers`), or a RIDA driver (``"rida"``): an RRNN DA over the
-whiskers, the rangefinders and its place in the lane, with one action a drive command of
-:data:`DA_COMMANDS` (:class:`ridax.learners.base.Tabled`), run through :func:`ridax.core.rida_step`,
-whose reinforcement is the winning RI's (-1 while a whisker touches) or, when it drove
-itself, ``progress_reward`` times its speed along the course. Every number of the driver,
-the DA, the RIs, the lights and the start pose is traced (:class:`TrialParams`), so all five
-strategies and all drivers share one compiled program.
+Each control step a simulated person (:mod:`ridax.worlds.walker.drivers`) proposes the two
+drive commands, the RIs (light-seeking rank 1, whiskers rank 2;
+:mod:`ridax.worlds.walker.reflexes`) cascade over them, the core's precedence masking
+(:func:`ridax.core.decide`) picks the command the gait receives, and the walker steps. Every
+number of the driver, the RIs, the lights and the start pose is traced (:class:`TrialParams`),
+so all five strategies and all drivers share one compiled program.
+
+These are the thesis's experiments with people at the controls (5.3.5, Tables 5-1..5-5). A RIDA
+walker, whose DA learns under the RIs, runs through the runner as any vehicle does
+(``ridax.tasks.walker``, :class:`ridax.worlds.walker.world.WalkerWorld`): ``ridax.run``,
+``ridax.sweep`` and ``ridax compare``.
 
 What is counted, all from MJX's contacts:
 
@@ -37,30 +37,11 @@ from flax import struct
 
 from ridax import core
 from ridax.runner import rng
-from ridax.learners import RRNN, RRNNParams
-from ridax.learners.base import Tabled
 from ridax.worlds.walker import drivers
 from ridax.worlds.walker.env import LightParams, WalkerEnv
 from ridax.worlds.walker.reflexes import LightSeekingReflex, LightSeekParams, Readings, WhiskerParams, WhiskerReflex
 
 STREAM_DRIVER = 0x57440000
-STREAM_DA = 0x57440001
-STREAM_DA_INIT = 0x57440002
-DRIVERS = ("profile", "rida")
-#: The RIDA driver's five actions (the RRNN's action units) as drive commands (left, right):
-#: hard left, left, ahead, right, hard right.
-DA_COMMANDS = ((-0.3, 1.0), (0.5, 1.0), (1.0, 1.0), (1.0, 0.5), (1.0, -0.3))
-#: Its inputs: whiskers (2), rangefinder closenesses (3), lateral offset in half-widths and
-#: heading error in units of pi (each clipped to [-1, 1]).
-N_DA_INPUTS = 7
-
-
-def da_inputs(env: WalkerEnv, senses: dict):
-    """float32 [N_DA_INPUTS]: what the RIDA driver's DA sees."""
-    closeness = 1.0 - senses["ranges"] / env.max_range
-    lateral = jnp.clip(senses["lateral"] / (env.course.lane_width / 2), -1.0, 1.0)
-    heading = jnp.clip(senses["heading_error"] / jnp.pi, -1.0, 1.0)
-    return jnp.concatenate([senses["whiskers"].astype(jnp.float32), closeness, jnp.stack([lateral, heading])])
 
 
 @struct.dataclass
@@ -70,8 +51,6 @@ class TrialParams:
     light: LightSeekParams
     lights: LightParams
     pose: jnp.ndarray  # float32 [3]: start x, y (m), yaw (rad)
-    learner: RRNNParams  # the RIDA driver's DA (unused by a profile driver)
-    progress_reward: jnp.ndarray  # float32 []: the RIDA driver's reward per step at full speed along the course
 
 
 @struct.dataclass
@@ -97,8 +76,8 @@ MAX_TIME = 1e5
 
 @dataclasses.dataclass(frozen=True)
 class TrialSpec:
-    """Static shape of a trial: its length, how often the path is recorded, the driver, and two
-    readings of the simulated driver the thesis leaves open (see :mod:`.drivers`):
+    """Static shape of a trial: its length, how often the path is recorded, and two readings of
+    the simulated driver the thesis leaves open (see :mod:`ridax.worlds.walker.drivers`):
 
     - ``driver_during_override``: what a profile driver does while an RI holds control (any RI
       winning the core's precedence masking): ``"steer"`` (the default) keeps steering,
@@ -109,16 +88,11 @@ class TrialSpec:
       steering, ``"vehicle"`` (the default for a profile driver, the walker objective's choice)
       added to the executed command after the RIs, so they act during an override too: "Most
       collisions were caused by "unexpected" turns of the vehicle as it walked erratically"
-      (5.3.5.1). None picks the default: "vehicle", or "driver" for the RIDA driver.
-
-    Both apply to the profile drivers (``driver="profile"``); the RIDA driver takes the defaults
-    only (its DA has no lapses, and the core already masks its proposals)."""
+      (5.3.5.1). None picks the default, "vehicle"."""
 
     max_time: float = 90.0
     record_every: int = 5
     separation: float = 0.25
-    driver: str = "profile"  # "profile": a simulated person (drivers.py); "rida": an RRNN DA under the RIs
-    learner: RRNN = RRNN()
     driver_during_override: str = "steer"  # one of drivers.DURING_OVERRIDE
     erratic: str | None = None  # one of drivers.ERRATIC; None: "vehicle" for a profile driver, "driver" for RIDA
 
@@ -131,27 +105,15 @@ class TrialSpec:
             raise ValueError(f"record_every: {self.record_every!r}; expected a positive int")
         if not (isinstance(self.separation, (int, float)) and 0 <= self.separation < 1e3):
             raise ValueError(f"separation: {self.separation!r}; expected a non-negative number of seconds")
-        if self.driver not in DRIVERS:
-            raise ValueError(f"driver: {self.driver!r}; expected one of {', '.join(DRIVERS)}")
         if self.driver_during_override not in drivers.DURING_OVERRIDE:
             raise ValueError(
                 f"driver_during_override: {self.driver_during_override!r}; expected one of "
                 f"{', '.join(drivers.DURING_OVERRIDE)}"
             )
-        if self.erratic is None:  # the lapses are a profile driver's; the RIDA driver has none
-            object.__setattr__(self, "erratic", "driver" if self.driver == "rida" else "vehicle")
+        if self.erratic is None:
+            object.__setattr__(self, "erratic", "vehicle")
         if self.erratic not in drivers.ERRATIC:
             raise ValueError(f"erratic: {self.erratic!r}; expected one of {', '.join(drivers.ERRATIC)}")
-        if self.driver == "rida" and self.driver_during_override != "steer":
-            raise ValueError(
-                f"driver_during_override: {self.driver_during_override!r} is a profile driver's; the RIDA "
-                "driver's proposals are masked by the core (use 'steer')"
-            )
-        if self.driver == "rida" and self.erratic != "driver":
-            raise ValueError(
-                f"erratic: {self.erratic!r}; the lapses are a profile driver's, and the RIDA driver has none "
-                "(use 'driver')"
-            )
 
 
 def reflexes(env: WalkerEnv) -> tuple:
@@ -171,8 +133,6 @@ def default_params(
         light=light_ri.params(),
         lights=lights if lights is not None else env._lights,
         pose=jnp.asarray(env.course.start, jnp.float32),
-        learner=RRNN().params(),
-        progress_reward=jnp.float32(0.1),
     )
 
 
@@ -197,18 +157,12 @@ def make_trial(env: WalkerEnv, spec: TrialSpec = TrialSpec()):
     dt = env.control_dt
     steps = n_steps(env, spec)
     n_obstacles = len(env.scene.obstacle_geoms)
-    learner = Tabled(spec.learner, DA_COMMANDS)  # the RRNN's action index picks a drive command
     no_noise = tuple(jnp.zeros((0,), jnp.float32) for _ in ris)
 
     def trial(seed, params: TrialParams) -> TrialResult:
         state = env.reset(jax.random.key(seed), pose=params.pose)
         state = env.with_lights(state, params.lights)
-        if spec.driver == "rida":
-            u_init = rng.uniform("hash", seed, 0, STREAM_DA_INIT, (learner.n_init(N_DA_INPUTS),))
-            learner_state = learner.init(params.learner, N_DA_INPUTS, u_init)
-        else:
-            learner_state = ()
-        agent = core.init_state(learner_state, tuple(r.init() for r in ris), jnp.zeros(2, jnp.float32))
+        agent = core.init_state((), tuple(r.init() for r in ris), jnp.zeros(2, jnp.float32))
         zero = jnp.int32(0)
         carry = dict(
             env=state,
@@ -235,35 +189,22 @@ def make_trial(env: WalkerEnv, spec: TrialSpec = TrialSpec()):
         def step(carry, t):
             senses = env.senses(carry["env"])
             ri_params = (params.light, params.whiskers)
-            if spec.driver == "rida":  # the DA learns from the last step's reinforcement, then proposes
-                u = rng.uniform("hash", seed, t, STREAM_DA, (learner.n_noise,))
-                x = da_inputs(env, senses)
-                decision, agent = core.rida_step(
-                    learner, ris, params.learner, ri_params, carry["agent"], x, senses, u, no_noise
-                )
-                driver = carry["driver"]
-            else:
-                u = rng.uniform("hash", seed, t, STREAM_DRIVER, (drivers.N_NOISE,))
-                command, driver = drivers.drive(params.driver, carry["driver"], senses, u, dt, spec.erratic)
+            u = rng.uniform("hash", seed, t, STREAM_DRIVER, (drivers.N_NOISE,))
+            command, driver = drivers.drive(params.driver, carry["driver"], senses, u, dt, spec.erratic)
+            decision, ri_states = core.decide(ris, ri_params, carry["agent"].reflexes, senses, command, no_noise)
+            if spec.driver_during_override != "steer":
+                # Whether an RI holds control does not depend on the command below it (the
+                # whiskers' touch and hold, the light's threshold): decide again on what the
+                # driver gives instead.
+                overriding = decision.winner > 0
+                held = carry.get("sent", command)
+                command = drivers.during_override(spec.driver_during_override, command, held, overriding)
                 decision, ri_states = core.decide(ris, ri_params, carry["agent"].reflexes, senses, command, no_noise)
-                if spec.driver_during_override != "steer":
-                    # Whether an RI holds control does not depend on the command below it (the
-                    # whiskers' touch and hold, the light's threshold): decide again on what the
-                    # driver gives instead.
-                    overriding = decision.winner > 0
-                    held = carry.get("sent", command)
-                    command = drivers.during_override(spec.driver_during_override, command, held, overriding)
-                    decision, ri_states = core.decide(
-                        ris, ri_params, carry["agent"].reflexes, senses, command, no_noise
-                    )
-                agent = carry["agent"].replace(reflexes=ri_states)
+            agent = carry["agent"].replace(reflexes=ri_states)
             action = decision.action
             if spec.erratic == "vehicle":  # the lapses act on the vehicle, after the RIs
                 action = drivers.disturb(action, drivers.lapse(params.driver, driver))
             state = env.step(carry["env"], action)
-            if spec.driver == "rida":  # the world's reward for the DA's own move: progress along the course
-                speed = jnp.clip(state.reward / (0.3 * dt), -1.0, 1.0)
-                agent = core.reinforce(agent, decision, params.progress_reward * speed)
             walker = state.info["walker"]
             live = ~carry["over"]
             # A contact is new when that whisker or obstacle has been clear for `separation` s.
