@@ -1199,6 +1199,12 @@ def check_policy_states(config: VehicleConfig, policy_states, n_seeds: int) -> d
     }
 
 
+def usable_devices(config: VehicleConfig, devices: list) -> list:
+    """The devices a run of ``config`` shards its seeds over: all of ``devices``, or the first
+    alone for a world that runs in fixed blocks (``world.block``), whose blocks run in turn."""
+    return devices[:1] if getattr(config.world, "block", None) is not None else devices
+
+
 def run(
     config: VehicleConfig,
     seeds=1,
@@ -1248,9 +1254,7 @@ def run(
     seed_array = seeds_array(seeds)
     n_seeds = len(seed_array)
     check_memory(config, n_seeds, int(steps), record)
-    devices = resolve_devices(devices)
-    if getattr(config.world, "block", None) is not None:
-        devices = devices[:1]  # blocks of a fixed batch (world.block) run on one device, in turn
+    devices = usable_devices(config, resolve_devices(devices))
     params = check_params(config, params)
     for (path, leaf), want in zip(jax.tree_util.tree_flatten_with_path(params)[0], jax.tree.leaves(config.params())):
         if np.shape(leaf) != np.shape(want):  # one params for every seed; a grid is ridax.sweep's (or make_run + vmap)

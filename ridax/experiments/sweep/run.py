@@ -109,7 +109,9 @@ def sweep(
         raise StoreError(f"out: {out} exists and is not a directory")
     if chunk_seeds is not None:
         chunk_seeds = _validate.integer("chunk_seeds", chunk_seeds, lo=1)
-    devices = _resolve_devices(devices)
+    from ridax.runner.engine import usable_devices
+
+    devices = usable_devices(config, _resolve_devices(devices))
     process, n_processes = _process_info()
 
     shapes, bytes_per_arena = _shapes(config, steps)
