@@ -6,6 +6,8 @@ to three: a run of one block (2 seeds), a run of two (3 seeds), and a sweep's gr
 
 from __future__ import annotations
 
+import re
+
 import jax
 import numpy as np
 import pytest
@@ -122,6 +124,25 @@ def test_a_walker_sweep_stores_what_the_run_returns(config, three, tmp_path):
 def test_a_walker_vehicle_the_world_cannot_run_is_refused_naming_why(config, change, message):
     with pytest.raises(ValueError, match=message.replace("(", r"\(").replace(".", r"\.")):
         change(config)
+
+
+@pytest.mark.parametrize(
+    "options, message",
+    [
+        (dict(ri="no"), "ri: expected True or False"),
+        (dict(strategy=9), "strategy: 9; expected 1 to 5"),
+        (dict(pylons="loose"), "pylons: 'loose' is not one of"),
+        (dict(max_time=-1), "max_time: -1.0 is below"),
+        (dict(block=0), "block: 0 is below"),
+        (dict(separation=float("nan")), "separation: must be finite"),
+        (dict(progress_reward=float("inf")), "progress_reward: must be finite"),
+        (dict(course="thesis"), "course: expected None or a ridax.worlds.walker.Course"),
+        (dict(bogus=1), "bogus: not an option of the walker task"),
+    ],
+)
+def test_bad_walker_options_are_refused_naming_the_option(options, message):
+    with pytest.raises(ValueError, match=re.escape(message)):
+        tasks.walker(**options)
 
 
 def test_a_world_without_the_protocol_is_refused_naming_what_it_lacks():

@@ -290,6 +290,11 @@ def walker(ri: bool = True, strategy: int = 4, learner: RRNN | None = None, read
     from ridax.worlds.walker import reflexes as walker_reflexes
     from ridax.worlds.walker.world import DA_COMMANDS, WalkerWorld
 
+    _validate.flag("ri", ri)
+    options = [f.name for f in dataclasses.fields(WalkerWorld)]
+    unknown = sorted(set(world) - set(options))
+    if unknown:
+        raise ValueError(f"{unknown[0]}: not an option of the walker task (its world's: {', '.join(options)})")
     world = WalkerWorld(**world)
     ris = (walker_reflexes.LightSeekingReflex(), walker_reflexes.WhiskerReflex.strategy(strategy, dt=0.02))
     return VehicleConfig(
