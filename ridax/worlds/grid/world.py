@@ -241,6 +241,7 @@ class GridWorld:
             out["shadow"] = sensors.shadow_cells(self.arena.shape, self.arena.shadow)
         if self.predator is not None:
             out["predator_lap"] = self.predator.validated(self.arena).lap
+        out.update(_pose_tables(self.arena, out))
         return out
 
     @property
@@ -268,13 +269,14 @@ class GridWorld:
         if objects is None and isinstance(pose, GridState):
             objects = pose.objects
         t = self._tables
+        p = self.packed(pose)
         senses = {
-            "sonar": sensors.sonar(t["sonar_levels"], pose.row, pose.col, pose.heading),
-            "sonar_near": t["sonar_near"][pose.row, pose.col, pose.heading],
+            "sonar": _one_hot(t["pose_sonar"][p]),
+            "sonar_near": t["pose_sonar_near"][p],
         }
         if self.light_cell is not None:
-            senses["light"] = sensors.one_hot_levels(t["light_levels"][pose.row, pose.col, pose.heading])
-            senses["light_intensity"] = t["light_intensity"][pose.row, pose.col, pose.heading]
+            senses["light"] = _one_hot(t["pose_light"][p])
+            senses["light_intensity"] = t["pose_light_intensity"][p]
         if self.arena.shadow:
             senses["shadow"] = t["shadow"][pose.row, pose.col]
         if self.predator is not None:
@@ -287,27 +289,37 @@ class GridWorld:
         """``probe(action) -> {"whiskers": bool [2]}``: the whiskers tested against a move
         (a reflex's STAY or FLASH moves nothing and touches nothing)."""
 
+        bits_table, p = self._tables["pose_whiskers"], self.packed(pose) * arena_lib.N_ACTIONS
+
         def whiskers(action):
             action = jnp.asarray(action, jnp.int32)
             still = action >= arena_lib.N_ACTIONS
-            move = jnp.where(still, arena_lib.FORWARD, action)
-            return {"whiskers": sensors.whiskers(self.blocked, pose.row, pose.col, pose.heading, move) & ~still}
+            bits = bits_table[p + jnp.where(still, arena_lib.FORWARD, action)]
+            return {"whiskers": jnp.stack([(bits & 1) > 0, (bits & 2) > 0]) & ~still}
 
         return whiskers
+
+    def packed(self, pose: Pose):
+        """int32 []: the pose as one index, (row * W + col) * 8 + heading."""
+        return (pose.row * self.arena.shape[1] + pose.col) * arena_lib.N_HEADINGS + pose.heading
+
+    def unpacked(self, p):
+        """(row, col, heading) of a packed pose."""
+        cells = p // arena_lib.N_HEADINGS
+        return cells // self.arena.shape[1], cells % self.arena.shape[1], p % arena_lib.N_HEADINGS
 
     def move_pose(self, pose: Pose, action, turn_if_blocked=False):
         """(pose', blocked): a blocked move keeps the cell, and the heading unless turn_if_blocked;
         STAY and FLASH keep the pose."""
         action = jnp.asarray(action, jnp.int32)
         still = action >= arena_lib.N_ACTIONS
-        row, col, heading, blocked = arena_lib.move(
-            self.blocked,
-            pose.row,
-            pose.col,
-            pose.heading,
-            jnp.where(still, arena_lib.FORWARD, action),
-            turn_if_blocked=turn_if_blocked,
+        t, p = self._tables, self.packed(pose)
+        index = p * arena_lib.N_ACTIONS + jnp.where(still, arena_lib.FORWARD, action)
+        blocked = t["pose_blocked"][index]
+        ahead = jnp.where(
+            blocked, jnp.where(jnp.asarray(turn_if_blocked), t["pose_turned"][index], p), t["pose_ahead"][index]
         )
+        row, col, heading = self.unpacked(ahead)
         moved = Pose(row=row, col=col, heading=heading)
         return jax.tree.map(lambda old, new: jnp.where(still, old, new), pose, moved), blocked & ~still
 
@@ -424,6 +436,44 @@ class GridWorld:
                 f"light: this vehicle needs a light, and arena {self.arena.name!r} has no 'L' and no light was given"
             )
         return protocol.validated(self.arena) if protocol is not None else None
+
+
+def _one_hot(levels):
+    """float32 [3 n]: one-hot near/middle/far of int levels [n], by comparison (no gather)."""
+    return (levels[:, None] == jnp.arange(sensors.N_LEVELS)).astype(jnp.float32).reshape(-1)
+
+
+def _pose_tables(arena: arena_lib.Arena, tables: dict) -> dict:
+    """Tables indexed by the packed pose p = (row * W + col) * 8 + heading (and, times 5 plus a
+    move, by pose and move): one gather a reading instead of three indices each. The same
+    values as the [H, W, 8] tables and :func:`arena_lib.move`'s arithmetic."""
+    h, w = arena.shape
+    n_poses = h * w * arena_lib.N_HEADINGS
+    row, col, heading = np.unravel_index(np.arange(n_poses), (h, w, arena_lib.N_HEADINGS))
+    blocked = tables["blocked"]
+    out = {f"pose_{k}": tables[k].reshape(n_poses, -1) for k in ("sonar_levels", "sonar_near") if k in tables}
+    out["pose_sonar"] = out.pop("pose_sonar_levels")
+    if "light_levels" in tables:
+        out["pose_light"] = tables["light_levels"].reshape(n_poses, -1)
+        out["pose_light_intensity"] = tables["light_intensity"].reshape(n_poses, -1)
+    moves = np.arange(arena_lib.N_ACTIONS)
+    new_heading = (heading[:, None] + np.asarray(arena_lib.TURNS)[moves][None, :]) % arena_lib.N_HEADINGS
+    r, c = row[:, None], col[:, None]
+    contact = blocked[r, c, new_heading]
+    left_wall = blocked[r, c, (new_heading - 1) % arena_lib.N_HEADINGS]
+    right_wall = blocked[r, c, (new_heading + 1) % arena_lib.N_HEADINGS]
+    left, right = contact & (left_wall | ~right_wall), contact & (right_wall | ~left_wall)
+    deltas = np.asarray(arena_lib.DELTAS)
+    r_next = np.clip(r + deltas[new_heading, 0], 0, h - 1)  # a blocked move's cell is never read
+    c_next = np.clip(c + deltas[new_heading, 1], 0, w - 1)
+    packed = lambda rr, cc, hh: ((rr * w + cc) * arena_lib.N_HEADINGS + hh).astype(np.int32).reshape(-1)  # noqa: E731
+    out["pose_whiskers"] = (left.astype(np.int8) | (right.astype(np.int8) << 1)).reshape(-1)
+    out["pose_blocked"] = contact.reshape(-1)
+    out["pose_turned"] = packed(
+        np.broadcast_to(r, new_heading.shape), np.broadcast_to(c, new_heading.shape), new_heading
+    )
+    out["pose_ahead"] = np.where(contact.reshape(-1), out["pose_turned"], packed(r_next, c_next, new_heading))
+    return out
 
 
 def free_poses(arena: arena_lib.Arena) -> np.ndarray:
