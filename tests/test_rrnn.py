@@ -283,3 +283,17 @@ def test_boundary_values_are_accepted():
         neighbourhood=0,
     )
     RRNN(features=4, neighbourhood=4)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.lists(
+        st.sampled_from([-2.0, -1.0, 0.0, 1.0, 2.0, float("nan"), float("inf"), -float("inf")]), min_size=1, max_size=7
+    )
+)
+def test_the_compare_chain_argmax_is_jnps_argmax(values):
+    """The RRNN's action is the first largest unit, or the first NaN, exactly as jnp.argmax."""
+    from ridax.learners.rrnn import _argmax
+
+    a = jnp.asarray(values, jnp.float32)
+    assert int(_argmax(a)) == int(jnp.argmax(a))

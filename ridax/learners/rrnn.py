@@ -101,6 +101,16 @@ def _contract(x, m):
     return jnp.sum(x[:, None] * m, axis=0)
 
 
+def _argmax(a):
+    """int32 []: ``jnp.argmax(a)`` of a short vector a [k] as a chain of compares (the first
+    largest, or the first NaN, as argmax), which fuses into the step's elementwise loops."""
+    best, index = a[0], jnp.int32(0)
+    for k in range(1, a.shape[0]):
+        better = (a[k] > best) | (jnp.isnan(a[k]) & ~jnp.isnan(best))
+        best, index = jnp.where(better, a[k], best), jnp.where(better, jnp.int32(k), index)
+    return index
+
+
 @dataclasses.dataclass(frozen=True)
 class RRNN:
     """RRNN DA spec. ``features``, ``neighbourhood`` (N), ``critic`` and ``feature_trace_store``
@@ -185,7 +195,8 @@ class RRNN:
         n_hood = self.neighbourhood
         if n_hood == 0:
             return f
-        padded = jnp.pad(f, n_hood, constant_values=-jnp.inf)
+        edge = jnp.full((n_hood,), -jnp.inf, f.dtype)
+        padded = jnp.concatenate([edge, f, edge])  # static slices of it, no pad inside the step's kernels
         hood_max = padded[: self.features]
         for shift in range(1, 2 * n_hood + 1):
             hood_max = jnp.maximum(hood_max, padded[shift : shift + self.features])
@@ -238,7 +249,7 @@ class RRNN:
         w = state.w + params.action_rate * internal * state.trace_w
 
         a = _contract(g, w) + signed(u[self.features :], params.action_noise)
-        action = jnp.argmax(a).astype(jnp.int32)
+        action = _argmax(a)
 
         chosen = (jnp.arange(n_actions_of(self)) == action).astype(jnp.float32)
         eligibility_w = g[:, None] * chosen[None, :]
