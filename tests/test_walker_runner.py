@@ -1,8 +1,8 @@
 """The walker through the grid's runner: ``ridax.run``, ``ridax.sweep`` and the statistics take a
 RIDA walker (``ridax.tasks.walker``) as they take a grid vehicle.
 
-One small world (static pylons, blocks of 2 walkers) and one length keep the compiled programs
-to three: a run of one block (2 seeds), a run of two (3 seeds), and a sweep's grid."""
+One small world (static pylons, blocks of 2 walkers), one length and one batch (3 seeds, two
+blocks) keep the compiled programs to three: the run, a sweep's grid, and a faulted vehicle."""
 
 from __future__ import annotations
 
@@ -34,9 +34,10 @@ def _leaves(tree):
 
 
 def test_a_walker_seed_runs_the_same_alone_as_in_any_block(config, three):
-    alone = jax.device_get(ridax.run(config, seeds=np.array([2, 7], np.uint32), steps=STEPS, record="full"))
+    # seed 2 first in the first block, then first in the second (padded) block of `three`
+    alone = jax.device_get(ridax.run(config, seeds=np.array([2, 7, 8], np.uint32), steps=STEPS, record="full"))
     alone = jax.tree.map(lambda a: np.asarray(a)[:1], alone)
-    mine = jax.tree.map(lambda a: np.asarray(a)[2:3], three)  # seed 2: in the second block, padded
+    mine = jax.tree.map(lambda a: np.asarray(a)[2:3], three)
     a, b = _leaves(mine), _leaves(alone)
     assert a.keys() == b.keys()
     differ = [k for k in a if not np.array_equal(a[k], b[k])]
@@ -77,7 +78,7 @@ def test_the_whisker_ri_takes_control_when_a_whisker_touches(config):
     params = config.params()
     params = params.replace(world=params.world.replace(pose=np.asarray((pylon[0] - 0.15, pylon[1], 0.0), np.float32)))
     out = jax.device_get(
-        ridax.run(config, seeds=np.array([1, 3], np.uint32), steps=STEPS, params=params, record="full")
+        ridax.run(config, seeds=np.array([1, 3, 5], np.uint32), steps=STEPS, params=params, record="full")
     )
     assert (out.control_per_bin[..., 2].sum(1) > 0).all()
     assert (out.overrides_per_bin[..., 2].sum(1) > 0).all()
@@ -151,3 +152,19 @@ def test_a_world_without_the_protocol_is_refused_naming_what_it_lacks():
 
     with pytest.raises(ValueError, match="world: a Flat is not a world the runner can run .it lacks init, sense"):
         engine.VehicleConfig("flat", world=Flat())
+
+
+def test_a_walker_s_removed_da_learns_nothing_and_drives_straight_on():
+    """Faults cover the walker: a DA removed at step 0 keeps its first state, and proposes the
+    world's forward action (full ahead) to a vehicle without RIs."""
+    config = tasks.walker(ri=False, pylons="static", block=2).replace(
+        faults=(ridax.faults.Fault("remove", "DA", at=0),)
+    )
+    out = jax.device_get(ridax.run(config, seeds=np.array([1, 2], np.uint32), steps=STEPS, record="full"))
+    for i, seed in enumerate((1, 2)):
+        fresh = engine.init_learner(config, np.uint32(seed), config.params().learner)
+        for got, want in zip(jax.tree.leaves(out.final.learner), jax.tree.leaves(fresh)):
+            np.testing.assert_array_equal(np.asarray(got)[i], np.asarray(want))
+    heading = np.unwrap(out.poses[..., 2], axis=1)
+    assert (np.abs(heading[:, -1] - heading[:, 0]) < 0.3).all()  # straight on, give or take the gait's drift
+    assert (out.poses[:, -1, 0] > out.poses[:, 0, 0] + 0.05).all()  # and forward along the first lane (+x)
