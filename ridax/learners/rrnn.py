@@ -195,8 +195,7 @@ class RRNN:
         n_hood = self.neighbourhood
         if n_hood == 0:
             return f
-        edge = jnp.full((n_hood,), -jnp.inf, f.dtype)
-        padded = jnp.concatenate([edge, f, edge])  # static slices of it, no pad inside the step's kernels
+        padded = jnp.pad(f, n_hood, constant_values=-jnp.inf)
         hood_max = padded[: self.features]
         for shift in range(1, 2 * n_hood + 1):
             hood_max = jnp.maximum(hood_max, padded[shift : shift + self.features])
