@@ -85,29 +85,17 @@ def test_the_whisker_ri_takes_control_when_a_whisker_touches(config):
 
 
 def test_a_walker_sweep_stores_what_the_run_returns(config, three, tmp_path):
-    swept = ridax.sweep(
-        config,
-        seeds=3,
-        steps=STEPS,
-        grid={"world.progress_reward": [0.1, 0.0]},
-        out=tmp_path / "walker",
-        progress=False,
-    )
-    arrays = swept.load()
+    def sweep():
+        grid = {"world.progress_reward": [0.1, 0.0]}
+        return ridax.sweep(config, seeds=3, steps=STEPS, grid=grid, out=tmp_path / "walker", progress=False)
+
+    arrays = sweep().load()
     assert arrays["collisions_per_bin"].shape == (2, 3, STEPS // config.bin_steps)
     base = jax.device_get(ridax.run(config, seeds=3, steps=STEPS, record="full"))  # the program of `three`
     np.testing.assert_array_equal(arrays["collisions_per_bin"][0], base.collisions_per_bin)
     np.testing.assert_array_equal(arrays["control_per_bin"][0], base.control_per_bin)
     # rerunning the same sweep resumes from the store and changes nothing
-    again = ridax.sweep(
-        config,
-        seeds=3,
-        steps=STEPS,
-        grid={"world.progress_reward": [0.1, 0.0]},
-        out=tmp_path / "walker",
-        progress=False,
-    )
-    for key, value in again.load().items():
+    for key, value in sweep().load().items():
         np.testing.assert_array_equal(value, arrays[key], err_msg=key)
 
 

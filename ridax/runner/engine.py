@@ -116,9 +116,8 @@ def _check_learner(learner) -> None:
         )
 
 
-#: A vehicle's flat field names, by the part of the config that holds them (``config.replace``
-#: and the shorthand properties route them: ``config.replace(arena=...)`` changes ``config.world``).
-WORLD_FIELDS = tuple(f.name for f in dataclasses.fields(GridWorld))
+#: The agent's flat field names (``config.replace`` routes them, and the world's own fields, to
+#: the part that holds them: ``config.replace(arena=...)`` changes ``config.world``).
 AGENT_FIELDS = ("learner", "reflexes", "shaping", "da_inputs", "collision_reinforcement")
 
 

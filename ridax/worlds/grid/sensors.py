@@ -43,8 +43,9 @@ def sonar_levels(tables: ArenaTables, near_max: int = 1, middle_max: int = 5) ->
 
 
 def one_hot_levels(levels):
-    """[..., 5] levels -> float32 [..., 15] one-hot input units, sensor-major (App. D)."""
-    return jnp.eye(N_LEVELS, dtype=jnp.float32)[levels].reshape(*levels.shape[:-1], -1)
+    """[..., 5] levels -> float32 [..., 15] one-hot input units, sensor-major (App. D), by
+    comparison (no gather inside the step)."""
+    return (levels[..., None] == jnp.arange(N_LEVELS)).astype(jnp.float32).reshape(*levels.shape[:-1], -1)
 
 
 def sonar(levels_table, row, col, heading):

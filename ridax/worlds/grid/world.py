@@ -271,11 +271,11 @@ class GridWorld:
         t = self._tables
         p = self.packed(pose)
         senses = {
-            "sonar": _one_hot(t["pose_sonar"][p]),
+            "sonar": sensors.one_hot_levels(t["pose_sonar"][p]),
             "sonar_near": t["pose_sonar_near"][p],
         }
         if self.light_cell is not None:
-            senses["light"] = _one_hot(t["pose_light"][p])
+            senses["light"] = sensors.one_hot_levels(t["pose_light"][p])
             senses["light_intensity"] = t["pose_light_intensity"][p]
         if self.arena.shadow:
             senses["shadow"] = t["shadow"][pose.row, pose.col]
@@ -438,41 +438,31 @@ class GridWorld:
         return protocol.validated(self.arena) if protocol is not None else None
 
 
-def _one_hot(levels):
-    """float32 [3 n]: one-hot near/middle/far of int levels [n], by comparison (no gather)."""
-    return (levels[:, None] == jnp.arange(sensors.N_LEVELS)).astype(jnp.float32).reshape(-1)
-
-
 def _pose_tables(arena: arena_lib.Arena, tables: dict) -> dict:
     """Tables indexed by the packed pose p = (row * W + col) * 8 + heading (and, times 5 plus a
-    move, by pose and move): one gather a reading instead of three indices each. The same
-    values as the [H, W, 8] tables and :func:`arena_lib.move`'s arithmetic."""
+    move, by pose and move): one gather a reading instead of three indices each. Built by
+    :func:`sensors.whiskers` and :func:`arena_lib.move` themselves, so they hold the same values."""
     h, w = arena.shape
     n_poses = h * w * arena_lib.N_HEADINGS
     row, col, heading = np.unravel_index(np.arange(n_poses), (h, w, arena_lib.N_HEADINGS))
-    blocked = tables["blocked"]
     out = {f"pose_{k}": tables[k].reshape(n_poses, -1) for k in ("sonar_levels", "sonar_near") if k in tables}
     out["pose_sonar"] = out.pop("pose_sonar_levels")
     if "light_levels" in tables:
         out["pose_light"] = tables["light_levels"].reshape(n_poses, -1)
         out["pose_light_intensity"] = tables["light_intensity"].reshape(n_poses, -1)
-    moves = np.arange(arena_lib.N_ACTIONS)
-    new_heading = (heading[:, None] + np.asarray(arena_lib.TURNS)[moves][None, :]) % arena_lib.N_HEADINGS
-    r, c = row[:, None], col[:, None]
-    contact = blocked[r, c, new_heading]
-    left_wall = blocked[r, c, (new_heading - 1) % arena_lib.N_HEADINGS]
-    right_wall = blocked[r, c, (new_heading + 1) % arena_lib.N_HEADINGS]
-    left, right = contact & (left_wall | ~right_wall), contact & (right_wall | ~left_wall)
-    deltas = np.asarray(arena_lib.DELTAS)
-    r_next = np.clip(r + deltas[new_heading, 0], 0, h - 1)  # a blocked move's cell is never read
-    c_next = np.clip(c + deltas[new_heading, 1], 0, w - 1)
-    packed = lambda rr, cc, hh: ((rr * w + cc) * arena_lib.N_HEADINGS + hh).astype(np.int32).reshape(-1)  # noqa: E731
-    out["pose_whiskers"] = (left.astype(np.int8) | (right.astype(np.int8) << 1)).reshape(-1)
-    out["pose_blocked"] = contact.reshape(-1)
-    out["pose_turned"] = packed(
-        np.broadcast_to(r, new_heading.shape), np.broadcast_to(c, new_heading.shape), new_heading
-    )
-    out["pose_ahead"] = np.where(contact.reshape(-1), out["pose_turned"], packed(r_next, c_next, new_heading))
+    # every (pose, move) through the step's own functions, once, on the host
+    pose = np.repeat(np.arange(n_poses), arena_lib.N_ACTIONS)
+    move = np.tile(np.arange(arena_lib.N_ACTIONS), n_poses)
+    row, col, heading = (np.asarray(x)[pose] for x in (row, col, heading))
+    with jax.ensure_compile_time_eval():
+        blocked = jnp.asarray(tables["blocked"])
+        left, right = np.asarray(sensors.whiskers(blocked, row, col, heading, move))
+        moved = [np.asarray(x) for x in arena_lib.move(blocked, row, col, heading, move, True)]
+    next_row, next_col, next_heading, blocked = moved
+    out["pose_whiskers"] = (left.astype(np.int8) | (right.astype(np.int8) << 1)).astype(np.int8)
+    out["pose_blocked"] = blocked
+    out["pose_turned"] = ((row * w + col) * arena_lib.N_HEADINGS + next_heading).astype(np.int32)
+    out["pose_ahead"] = ((next_row * w + next_col) * arena_lib.N_HEADINGS + next_heading).astype(np.int32)
     return out
 
 
